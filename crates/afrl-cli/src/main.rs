@@ -1,0 +1,1 @@
+fn main() { println!("mujoco {}", afrl_sim::model::version()); }

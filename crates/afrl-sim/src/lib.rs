@@ -1,0 +1,2 @@
+//! MuJoCo G1 environment.
+pub mod model;
