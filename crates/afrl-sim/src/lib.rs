@@ -1,2 +1,3 @@
-//! MuJoCo G1 environment.
+//! The MuJoCo G1 12-DoF model and a vectorized locomotion environment for it.
+pub mod mj;
 pub mod model;
