@@ -1,1 +1,36 @@
-fn main() { println!("mujoco {}", afrl_sim::model::version()); }
+//! `afrl`: train, evaluate and inspect G1 locomotion policies with adaptive fuzzy reward shaping.
+use clap::{Parser, Subcommand};
+
+mod bench_env;
+mod config_file;
+
+#[derive(Parser)]
+#[command(name = "afrl", version, about = "Adaptive fuzzy reward shaping for G1 humanoid locomotion on MuJoCo")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Measure throughput.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Environment transitions/s against bare MuJoCo stepping of the same robots.
+    Env(bench_env::BenchEnvArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,3 +1,16 @@
-//! The MuJoCo G1 12-DoF model and a vectorized locomotion environment for it.
+//! The MuJoCo G1 12-DoF model and a vectorized locomotion environment for it, with the
+//! conventions of unitree_rl_gym (observations, rewards, commands, randomization).
+//! Knows nothing of learning algorithms.
+pub mod bench;
+pub mod config;
+pub mod env;
+pub mod math;
 pub mod mj;
 pub mod model;
+pub mod rewards;
+pub mod robot;
+
+pub use config::EnvConfig;
+pub use env::{EnvError, VecEnv};
+pub use rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
+pub use robot::{EpisodeRecord, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};

@@ -1,0 +1,52 @@
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BenchEnvArgs {
+    /// Number of robots.
+    #[arg(long, default_value_t = 1024)]
+    robots: usize,
+    /// Worker threads (0 = all logical CPUs).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Policy steps to time (each loop).
+    #[arg(long, default_value_t = 100)]
+    steps: usize,
+    /// Physics time step (s).
+    #[arg(long)]
+    sim_dt: Option<f64>,
+    /// Physics steps per policy step.
+    #[arg(long)]
+    decimation: Option<usize>,
+    /// Env config file (TOML); defaults to the built-in G1 training config.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: BenchEnvArgs) -> Result<()> {
+    let mut cfg = crate::config_file::env_config(a.config.as_deref())?;
+    cfg.threads = a.threads;
+    if let Some(dt) = a.sim_dt {
+        cfg.sim.dt = dt;
+    }
+    if let Some(d) = a.decimation {
+        cfg.sim.decimation = d;
+    }
+    cfg.validate()?;
+    let r = afrl_sim::bench::bench_env(cfg, a.robots, a.steps, a.seed)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "{} robots, {} threads, dt {} x {}: env {:.0} transitions/s, bare MuJoCo {:.0} transitions/s ({:.0} physics steps/s), ratio {:.3}",
+            r.robots, r.threads, r.sim_dt, r.decimation, r.env_transitions_per_s, r.raw_physics_transitions_per_s, r.raw_physics_steps_per_s, r.ratio
+        );
+    }
+    Ok(())
+}

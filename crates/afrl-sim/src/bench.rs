@@ -1,0 +1,107 @@
+//! Throughput of the environment against bare MuJoCo stepping of the same robots.
+
+use crate::config::EnvConfig;
+use crate::env::{build_model, thread_pool, EnvError, VecEnv};
+use crate::mj;
+use crate::model::{DEFAULT_POSE, EFFORT_LIMIT, NUM_DOF};
+use crate::robot::{Layout, NUM_ACTIONS};
+use rayon::prelude::*;
+use std::time::Instant;
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EnvBench {
+    pub robots: usize,
+    pub threads: usize,
+    pub sim_dt: f64,
+    pub decimation: usize,
+    pub policy_steps: usize,
+    pub env_transitions_per_s: f64,
+    pub raw_physics_transitions_per_s: f64,
+    pub raw_physics_steps_per_s: f64,
+    pub ratio: f64,
+    pub env_resets: usize,
+    pub raw_resets: usize,
+}
+
+/// Runs `steps` policy steps of the env (zero actions: the PD controller holds the default pose
+/// until the robot tips and is reset) and the same number of `decimation`-step rounds of bare
+/// `mj_step` on identical per-robot models and data, on the same thread pool. The bare loop
+/// writes the same PD-hold torques and resets a robot whose pelvis drops below 0.5 m, so that both
+/// simulate the same kind of states (standing, tipping, contacts); everything else the env does
+/// (observations, rewards, commands, noise, randomization, contact bookkeeping) is its overhead.
+pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<EnvBench, EnvError> {
+    let decimation = cfg.sim.decimation;
+    let mut env = VecEnv::new(cfg.clone(), robots, seed)?;
+    let actions = vec![0.0f32; robots * NUM_ACTIONS];
+    // Warm-up, so both loops start from the same mix of states.
+    for _ in 0..10 {
+        env.step(&actions)?;
+    }
+    let t0 = Instant::now();
+    let mut env_resets = 0;
+    for _ in 0..steps {
+        env.step(&actions)?;
+        env_resets += env.dones().iter().filter(|&&d| d).count();
+    }
+    let env_s = t0.elapsed().as_secs_f64();
+    let threads = env.num_threads();
+    drop(env);
+
+    let model = build_model(&cfg)?;
+    let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
+    let pool = thread_pool(cfg.threads)?;
+    let mut datas: Vec<mj::Data> = (0..robots).map(|_| mj::Data::new(Box::new(model.clone()))).collect();
+    let reset = |d: &mut mj::Data| {
+        mj::reset(d);
+        let mut w = mj::view_mut(d);
+        w.qpos()[2] = cfg.init.spawn_height;
+        for i in 0..NUM_DOF {
+            w.qpos()[layout.qadr[i]] = DEFAULT_POSE[i];
+        }
+    };
+    datas.iter_mut().for_each(reset);
+    let round = |d: &mut mj::Data| -> usize {
+        for _ in 0..decimation {
+            let v = mj::view(d);
+            let tau: [f64; NUM_DOF] = std::array::from_fn(|i| {
+                (cfg.control.kp[i] * (DEFAULT_POSE[i] - v.qpos()[layout.qadr[i]]) - cfg.control.kd[i] * v.qvel()[layout.vadr[i]])
+                    .clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i])
+            });
+            mj::view_mut(d).ctrl().copy_from_slice(&tau);
+            mj::step(d);
+        }
+        if mj::view(d).qpos()[2] < 0.5 {
+            reset(d);
+            1
+        } else {
+            0
+        }
+    };
+    pool.install(|| {
+        for _ in 0..10 {
+            datas.par_iter_mut().for_each(|d| {
+                round(d);
+            });
+        }
+    });
+    let t1 = Instant::now();
+    let raw_resets: usize = pool.install(|| (0..steps).map(|_| datas.par_iter_mut().map(round).sum::<usize>()).sum());
+    let raw_s = t1.elapsed().as_secs_f64();
+
+    let transitions = (robots * steps) as f64;
+    let env_tps = transitions / env_s;
+    let raw_tps = transitions / raw_s;
+    Ok(EnvBench {
+        robots,
+        threads,
+        sim_dt: cfg.sim.dt,
+        decimation,
+        policy_steps: steps,
+        env_transitions_per_s: env_tps,
+        raw_physics_transitions_per_s: raw_tps,
+        raw_physics_steps_per_s: raw_tps * decimation as f64,
+        ratio: env_tps / raw_tps,
+        env_resets,
+        raw_resets,
+    })
+}

@@ -1,0 +1,492 @@
+//! Environment configuration. Defaults are the public G1 setup (unitree_rl_gym on legged_gym);
+//! every field can be set from TOML, unknown keys are rejected and values are range-checked.
+
+use crate::rewards::{RewardTerm, ALL_TERMS};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    pub sim: SimConfig,
+    pub control: ControlConfig,
+    /// Episode length in seconds (1000 policy steps at 50 Hz).
+    pub episode_length_s: f64,
+    pub commands: CommandConfig,
+    pub noise: NoiseConfig,
+    pub init: InitConfig,
+    pub domain_rand: DomainRandConfig,
+    pub termination: TerminationConfig,
+    pub evaluation: EvaluationCriterion,
+    pub rewards: RewardConfig,
+    /// Worker threads for stepping robots; 0 = one per logical CPU.
+    pub threads: usize,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            sim: SimConfig::default(),
+            control: ControlConfig::default(),
+            episode_length_s: 20.0,
+            commands: CommandConfig::default(),
+            noise: NoiseConfig::default(),
+            init: InitConfig::default(),
+            domain_rand: DomainRandConfig::default(),
+            termination: TerminationConfig::default(),
+            evaluation: EvaluationCriterion::default(),
+            rewards: RewardConfig::default(),
+            threads: 0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics time step (s). Unitree's MuJoCo deploy uses 0.002 with decimation 10.
+    pub dt: f64,
+    /// Physics steps per policy step; PD torques are recomputed at every physics step.
+    pub decimation: usize,
+    /// Sliding friction of the ground (the paper: 1.0).
+    pub ground_friction: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self { dt: 0.005, decimation: 4, ground_friction: 1.0 }
+    }
+}
+
+impl SimConfig {
+    pub fn policy_dt(&self) -> f64 {
+        self.dt * self.decimation as f64
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    pub action_scale: f64,
+    pub clip_actions: f64,
+    pub clip_observations: f64,
+    /// PD stiffness per joint in DoF order.
+    pub kp: [f64; 12],
+    /// PD damping per joint in DoF order.
+    pub kd: [f64; 12],
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            action_scale: 0.25,
+            clip_actions: 100.0,
+            clip_observations: 100.0,
+            kp: crate::model::KP,
+            kd: crate::model::KD,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommandConfig {
+    pub resampling_time_s: f64,
+    /// Yaw rate follows a heading command: clip(stiffness * wrap(heading_cmd - heading), ±1).
+    pub heading_command: bool,
+    pub heading_stiffness: f64,
+    pub lin_vel_x: [f64; 2],
+    pub lin_vel_y: [f64; 2],
+    pub ang_vel_yaw: [f64; 2],
+    pub heading: [f64; 2],
+    /// Planar commands with |v_xy| below this are set to zero (standing still is trained too).
+    pub zero_below: f64,
+}
+
+impl Default for CommandConfig {
+    fn default() -> Self {
+        Self {
+            resampling_time_s: 10.0,
+            heading_command: true,
+            heading_stiffness: 0.5,
+            lin_vel_x: [-1.0, 1.0],
+            lin_vel_y: [-1.0, 1.0],
+            ang_vel_yaw: [-1.0, 1.0],
+            heading: [-std::f64::consts::PI, std::f64::consts::PI],
+            zero_below: 0.2,
+        }
+    }
+}
+
+/// Uniform observation noise, in units of the raw quantity (multiplied by its observation scale),
+/// added during training only.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    pub enabled: bool,
+    pub level: f64,
+    pub ang_vel: f64,
+    pub gravity: f64,
+    pub dof_pos: f64,
+    pub dof_vel: f64,
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        Self { enabled: true, level: 1.0, ang_vel: 0.2, gravity: 0.05, dof_pos: 0.01, dof_vel: 1.5 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitConfig {
+    /// Joint positions at reset are q0 scaled by U(lo, hi) per joint.
+    pub joint_scale: [f64; 2],
+    /// Base linear and angular velocities at reset are U(-v, v) per component.
+    pub base_velocity: f64,
+    /// Pelvis height at spawn (m).
+    pub spawn_height: f64,
+}
+
+impl Default for InitConfig {
+    fn default() -> Self {
+        Self { joint_scale: [0.5, 1.5], base_velocity: 0.5, spawn_height: crate::model::SPAWN_HEIGHT }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DomainRandConfig {
+    pub randomize_friction: bool,
+    pub friction_range: [f64; 2],
+    pub randomize_base_mass: bool,
+    pub added_mass_range: [f64; 2],
+    pub push_robots: bool,
+    pub push_interval_s: f64,
+    pub max_push_vel_xy: f64,
+}
+
+impl Default for DomainRandConfig {
+    fn default() -> Self {
+        Self {
+            randomize_friction: true,
+            friction_range: [0.1, 1.25],
+            randomize_base_mass: true,
+            added_mass_range: [-1.0, 3.0],
+            push_robots: true,
+            push_interval_s: 5.0,
+            max_push_vel_xy: 1.5,
+        }
+    }
+}
+
+impl DomainRandConfig {
+    /// The nominal robot: friction 1.0, no added mass, no pushes.
+    pub fn nominal() -> Self {
+        Self { randomize_friction: false, randomize_base_mass: false, push_robots: false, ..Self::default() }
+    }
+}
+
+/// Which failure rule ends an episode.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TerminationRule {
+    /// unitree_rl_gym's training rule: trunk contact, |pitch| > max_pitch, |roll| > max_roll.
+    Training,
+    /// The paper's evaluation criterion (section 4.2).
+    Evaluation,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerminationConfig {
+    pub rule: TerminationRule,
+    /// Contact force norm (N) on a trunk body above which the episode ends.
+    pub contact_force: f64,
+    pub max_pitch: f64,
+    pub max_roll: f64,
+}
+
+impl Default for TerminationConfig {
+    fn default() -> Self {
+        Self { rule: TerminationRule::Training, contact_force: 1.0, max_pitch: 1.0, max_roll: 0.8 }
+    }
+}
+
+/// The paper's fall criterion: base height < min_base_height or |pitch| or |roll| > max_tilt.
+/// Always evaluated and reported (`fell`), whichever rule terminates episodes.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvaluationCriterion {
+    pub min_base_height: f64,
+    pub max_tilt: f64,
+}
+
+impl Default for EvaluationCriterion {
+    fn default() -> Self {
+        Self { min_base_height: 0.3, max_tilt: 0.5 }
+    }
+}
+
+/// Reward scales per term (each multiplied by the policy dt, as legged_gym does).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardScales {
+    pub tracking_lin_vel: f64,
+    pub tracking_ang_vel: f64,
+    pub lin_vel_z: f64,
+    pub ang_vel_xy: f64,
+    pub orientation: f64,
+    pub base_height: f64,
+    pub dof_acc: f64,
+    pub dof_vel: f64,
+    pub action_rate: f64,
+    pub dof_pos_limits: f64,
+    pub alive: f64,
+    pub hip_pos: f64,
+    pub contact_no_vel: f64,
+    pub feet_swing_height: f64,
+    pub contact: f64,
+    pub feet_air_time: f64,
+    pub collision: f64,
+    pub torques: f64,
+}
+
+impl Default for RewardScales {
+    /// unitree_rl_gym's G1 scales (facts sheet).
+    fn default() -> Self {
+        Self {
+            tracking_lin_vel: 1.0,
+            tracking_ang_vel: 0.5,
+            lin_vel_z: -2.0,
+            ang_vel_xy: -0.05,
+            orientation: -1.0,
+            base_height: -10.0,
+            dof_acc: -2.5e-7,
+            dof_vel: -1e-3,
+            action_rate: -0.01,
+            dof_pos_limits: -5.0,
+            alive: 0.15,
+            hip_pos: -1.0,
+            contact_no_vel: -0.2,
+            feet_swing_height: -20.0,
+            contact: 0.18,
+            feet_air_time: 0.0,
+            collision: 0.0,
+            torques: 0.0,
+        }
+    }
+}
+
+impl RewardScales {
+    /// The scales of the paper's Table 3, for terms the table lists; the others keep the
+    /// unitree_rl_gym values (see docs/paper-map.md for the differences).
+    pub fn paper_table3() -> Self {
+        Self {
+            action_rate: -1.0,
+            dof_vel: -10.0,
+            collision: -1.0,
+            contact: 0.2,
+            feet_air_time: 0.0,
+            ..Self::default()
+        }
+    }
+
+    pub fn get(&self, t: RewardTerm) -> f64 {
+        use RewardTerm::*;
+        match t {
+            TrackingLinVel => self.tracking_lin_vel,
+            TrackingAngVel => self.tracking_ang_vel,
+            LinVelZ => self.lin_vel_z,
+            AngVelXy => self.ang_vel_xy,
+            Orientation => self.orientation,
+            BaseHeight => self.base_height,
+            DofAcc => self.dof_acc,
+            DofVel => self.dof_vel,
+            ActionRate => self.action_rate,
+            DofPosLimits => self.dof_pos_limits,
+            Alive => self.alive,
+            HipPos => self.hip_pos,
+            ContactNoVel => self.contact_no_vel,
+            FeetSwingHeight => self.feet_swing_height,
+            Contact => self.contact,
+            FeetAirTime => self.feet_air_time,
+            Collision => self.collision,
+            Torques => self.torques,
+        }
+    }
+
+    pub fn to_array(&self) -> [f64; ALL_TERMS.len()] {
+        ALL_TERMS.map(|t| self.get(t))
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    pub scales: RewardScales,
+    /// Clip the per-step total at zero from below (legged_gym's only_positive_rewards).
+    pub only_positive: bool,
+    pub tracking_sigma: f64,
+    pub base_height_target: f64,
+    /// Soft joint limits: middle ± soft_dof_pos_limit/2 × range.
+    pub soft_dof_pos_limit: f64,
+    /// Swing foot height target of the ankle_roll origin (m).
+    pub feet_swing_height_target: f64,
+    /// Gait clock period (s); the right leg is offset by `gait_offset` of a period.
+    pub gait_period: f64,
+    pub gait_offset: f64,
+    /// A leg should be in stance while its phase is below this.
+    pub stance_fraction: f64,
+    /// Terms scaled by each robot's penalty multiplier (the fuzzy supervisor's output).
+    pub multiplied_terms: Vec<RewardTerm>,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        use RewardTerm::*;
+        Self {
+            scales: RewardScales::default(),
+            only_positive: true,
+            tracking_sigma: 0.25,
+            base_height_target: 0.78,
+            soft_dof_pos_limit: 0.9,
+            feet_swing_height_target: 0.08,
+            gait_period: 0.8,
+            gait_offset: 0.5,
+            stance_fraction: 0.55,
+            multiplied_terms: vec![
+                LinVelZ,
+                AngVelXy,
+                Orientation,
+                BaseHeight,
+                DofAcc,
+                DofVel,
+                ActionRate,
+                DofPosLimits,
+                HipPos,
+                ContactNoVel,
+                FeetSwingHeight,
+                Collision,
+                Torques,
+            ],
+        }
+    }
+}
+
+/// A configuration value outside its allowed range.
+#[derive(Debug, thiserror::Error)]
+#[error("invalid config value `{key}` = {value}: {reason}")]
+pub struct ConfigError {
+    pub key: String,
+    pub value: String,
+    pub reason: String,
+}
+
+fn bad(key: &str, value: impl std::fmt::Display, reason: &str) -> ConfigError {
+    ConfigError { key: key.into(), value: value.to_string(), reason: reason.into() }
+}
+
+fn range_ok(key: &str, r: [f64; 2]) -> Result<(), ConfigError> {
+    if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
+        return Err(bad(key, format!("[{}, {}]", r[0], r[1]), "must be a finite [low, high] with low <= high"));
+    }
+    Ok(())
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(bad(key, v, "must be a finite number > 0"));
+    }
+    Ok(())
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(bad(key, v, "must be a finite number >= 0"));
+    }
+    Ok(())
+}
+
+impl EnvConfig {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("sim.dt", self.sim.dt)?;
+        if self.sim.dt > 0.05 {
+            return Err(bad("sim.dt", self.sim.dt, "must be at most 0.05 s for stable contact"));
+        }
+        if self.sim.decimation == 0 || self.sim.decimation > 100 {
+            return Err(bad("sim.decimation", self.sim.decimation, "must be in 1..=100"));
+        }
+        non_negative("sim.ground_friction", self.sim.ground_friction)?;
+        positive("episode_length_s", self.episode_length_s)?;
+        if self.episode_length_s < self.sim.policy_dt() {
+            return Err(bad("episode_length_s", self.episode_length_s, "must be at least one policy step"));
+        }
+        positive("control.action_scale", self.control.action_scale)?;
+        positive("control.clip_actions", self.control.clip_actions)?;
+        positive("control.clip_observations", self.control.clip_observations)?;
+        for i in 0..12 {
+            non_negative(&format!("control.kp[{i}]"), self.control.kp[i])?;
+            non_negative(&format!("control.kd[{i}]"), self.control.kd[i])?;
+        }
+        let c = &self.commands;
+        positive("commands.resampling_time_s", c.resampling_time_s)?;
+        non_negative("commands.heading_stiffness", c.heading_stiffness)?;
+        range_ok("commands.lin_vel_x", c.lin_vel_x)?;
+        range_ok("commands.lin_vel_y", c.lin_vel_y)?;
+        range_ok("commands.ang_vel_yaw", c.ang_vel_yaw)?;
+        range_ok("commands.heading", c.heading)?;
+        non_negative("commands.zero_below", c.zero_below)?;
+        let n = &self.noise;
+        for (k, v) in [("noise.level", n.level), ("noise.ang_vel", n.ang_vel), ("noise.gravity", n.gravity), ("noise.dof_pos", n.dof_pos), ("noise.dof_vel", n.dof_vel)] {
+            non_negative(k, v)?;
+        }
+        range_ok("init.joint_scale", self.init.joint_scale)?;
+        non_negative("init.base_velocity", self.init.base_velocity)?;
+        positive("init.spawn_height", self.init.spawn_height)?;
+        let d = &self.domain_rand;
+        range_ok("domain_rand.friction_range", d.friction_range)?;
+        if d.friction_range[0] < 0.0 {
+            return Err(bad("domain_rand.friction_range", d.friction_range[0], "friction must be >= 0"));
+        }
+        range_ok("domain_rand.added_mass_range", d.added_mass_range)?;
+        if d.added_mass_range[0] <= -17.0 {
+            return Err(bad("domain_rand.added_mass_range", d.added_mass_range[0], "would make the pelvis mass non-positive"));
+        }
+        positive("domain_rand.push_interval_s", d.push_interval_s)?;
+        non_negative("domain_rand.max_push_vel_xy", d.max_push_vel_xy)?;
+        let t = &self.termination;
+        non_negative("termination.contact_force", t.contact_force)?;
+        positive("termination.max_pitch", t.max_pitch)?;
+        positive("termination.max_roll", t.max_roll)?;
+        non_negative("evaluation.min_base_height", self.evaluation.min_base_height)?;
+        positive("evaluation.max_tilt", self.evaluation.max_tilt)?;
+        let r = &self.rewards;
+        for t in ALL_TERMS {
+            let v = r.scales.get(t);
+            if !v.is_finite() {
+                return Err(bad(&format!("rewards.scales.{}", t.name()), v, "must be finite"));
+            }
+        }
+        positive("rewards.tracking_sigma", r.tracking_sigma)?;
+        positive("rewards.gait_period", r.gait_period)?;
+        if !(0.0..=1.0).contains(&r.gait_offset) {
+            return Err(bad("rewards.gait_offset", r.gait_offset, "must be in [0, 1]"));
+        }
+        if !(0.0..=1.0).contains(&r.stance_fraction) {
+            return Err(bad("rewards.stance_fraction", r.stance_fraction, "must be in [0, 1]"));
+        }
+        if !(r.soft_dof_pos_limit > 0.0 && r.soft_dof_pos_limit <= 1.0) {
+            return Err(bad("rewards.soft_dof_pos_limit", r.soft_dof_pos_limit, "must be in (0, 1]"));
+        }
+        Ok(())
+    }
+
+    /// Settings for evaluation and `afrl play`: the nominal robot, no observation noise,
+    /// episodes ended by the paper's criterion.
+    pub fn for_evaluation(mut self) -> Self {
+        self.noise.enabled = false;
+        self.domain_rand = DomainRandConfig::nominal();
+        self.termination.rule = TerminationRule::Evaluation;
+        self
+    }
+}

@@ -1,0 +1,275 @@
+//! N G1 robots stepped in parallel (rayon over per-robot MuJoCo data), with legged_gym's
+//! observation, reward, command, termination and randomization conventions.
+
+use crate::config::{ConfigError, EnvConfig};
+use crate::mj;
+use crate::model::{g1_mjcf, ModelOptions};
+use crate::rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
+use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, StepContext, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
+use mujoco_rs::prelude::MjModel;
+use rayon::prelude::*;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    MuJoCo(#[from] mj::MjError),
+    #[error("expected {expected} action values ({robots} robots x 12), got {got}")]
+    ActionShape { expected: usize, got: usize, robots: usize },
+    #[error("expected {expected} penalty multipliers (one per robot), got {got}")]
+    MultiplierShape { expected: usize, got: usize },
+    #[error("penalty multiplier of robot {robot} is {value}; it must be finite and >= 0")]
+    MultiplierValue { robot: usize, value: f32 },
+    #[error("could not start {0} worker threads: {1}")]
+    Threads(usize, String),
+    #[error("need at least one robot")]
+    NoRobots,
+}
+
+pub struct VecEnv {
+    cfg: EnvConfig,
+    layout: Layout,
+    robots: Vec<Robot>,
+    obs: Vec<f32>,
+    critic_obs: Vec<f32>,
+    rewards: Vec<f32>,
+    dones: Vec<bool>,
+    time_outs: Vec<bool>,
+    fell: Vec<bool>,
+    finished: Vec<EpisodeRecord>,
+    scales: [f64; NUM_TERMS],
+    multiplied: [bool; NUM_TERMS],
+    fixed_command: Option<[f64; 3]>,
+    common_step: u64,
+    fault_resets: u64,
+    pool: rayon::ThreadPool,
+}
+
+/// Compiles the G1 model for a configuration.
+pub fn build_model(cfg: &EnvConfig) -> Result<MjModel, EnvError> {
+    let xml = g1_mjcf(&ModelOptions { timestep: cfg.sim.dt, floor_friction: cfg.sim.ground_friction });
+    Ok(mj::compile(&xml)?)
+}
+
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, EnvError> {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| EnvError::Threads(threads, e.to_string()))
+}
+
+impl VecEnv {
+    pub fn new(cfg: EnvConfig, num_robots: usize, seed: u64) -> Result<Self, EnvError> {
+        cfg.validate()?;
+        if num_robots == 0 {
+            return Err(EnvError::NoRobots);
+        }
+        let model = build_model(&cfg)?;
+        let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
+        let pool = thread_pool(cfg.threads)?;
+        let robots: Vec<Robot> = pool.install(|| {
+            (0..num_robots).into_par_iter().map(|i| Robot::new(i, model.clone(), &cfg, &layout, seed)).collect()
+        });
+        let mut multiplied = [false; NUM_TERMS];
+        for t in &cfg.rewards.multiplied_terms {
+            multiplied[t.index()] = true;
+        }
+        let mut env = Self {
+            scales: cfg.rewards.scales.to_array(),
+            multiplied,
+            layout,
+            robots,
+            obs: vec![0.0; num_robots * NUM_OBS],
+            critic_obs: vec![0.0; num_robots * NUM_CRITIC_OBS],
+            rewards: vec![0.0; num_robots],
+            dones: vec![false; num_robots],
+            time_outs: vec![false; num_robots],
+            fell: vec![false; num_robots],
+            finished: Vec::new(),
+            fixed_command: None,
+            common_step: 0,
+            fault_resets: 0,
+            pool,
+            cfg,
+        };
+        env.write_all_obs();
+        Ok(env)
+    }
+
+    fn write_all_obs(&mut self) {
+        let (cfg, layout) = (&self.cfg, &self.layout);
+        for ((r, o), c) in self.robots.iter_mut().zip(self.obs.chunks_mut(NUM_OBS)).zip(self.critic_obs.chunks_mut(NUM_CRITIC_OBS)) {
+            let b = r.base_state();
+            r.write_obs(cfg, layout, &b, o, c);
+        }
+    }
+
+    pub fn num_robots(&self) -> usize {
+        self.robots.len()
+    }
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+    pub fn num_threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Every robot starts a new episode.
+    pub fn reset_all(&mut self) {
+        let (cfg, layout, fixed) = (&self.cfg, &self.layout, self.fixed_command);
+        self.pool.install(|| self.robots.par_iter_mut().for_each(|r| r.reset(cfg, layout, fixed)));
+        self.write_all_obs();
+    }
+
+    /// Commands every robot with (vx, vy, yaw rate) from now on, instead of sampled commands.
+    pub fn set_fixed_command(&mut self, command: Option<[f64; 3]>) {
+        self.fixed_command = command;
+        if let Some(c) = command {
+            for r in &mut self.robots {
+                r.command = [c[0], c[1], c[2], 0.0];
+            }
+            self.write_all_obs();
+        }
+    }
+
+    /// Per-robot penalty multipliers for the configured penalty terms (the fuzzy supervisor's
+    /// output). Takes effect from the next step.
+    pub fn set_penalty_multipliers(&mut self, m: &[f32]) -> Result<(), EnvError> {
+        if m.len() != self.robots.len() {
+            return Err(EnvError::MultiplierShape { expected: self.robots.len(), got: m.len() });
+        }
+        if let Some((robot, &value)) = m.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+            return Err(EnvError::MultiplierValue { robot, value });
+        }
+        for (r, &v) in self.robots.iter_mut().zip(m) {
+            r.penalty_multiplier = v;
+        }
+        Ok(())
+    }
+
+    /// Current scale of a reward term (e.g. set by the terrain controller).
+    pub fn reward_scale(&self, t: RewardTerm) -> f64 {
+        self.scales[t.index()]
+    }
+    pub fn set_reward_scale(&mut self, t: RewardTerm, scale: f64) {
+        self.scales[t.index()] = scale;
+    }
+
+    /// One policy step for every robot. `actions` is row-major, 12 per robot.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
+        let n = self.robots.len();
+        if actions.len() != n * NUM_ACTIONS {
+            return Err(EnvError::ActionShape { expected: n * NUM_ACTIONS, got: actions.len(), robots: n });
+        }
+        self.common_step += 1;
+        let policy_dt = self.cfg.sim.policy_dt();
+        let dr = &self.cfg.domain_rand;
+        let push_every = (dr.push_interval_s / policy_dt).round().max(1.0) as u64;
+        let ctx = StepContext {
+            cfg: &self.cfg,
+            layout: &self.layout,
+            scales: &self.scales,
+            multiplied: &self.multiplied,
+            push_now: dr.push_robots && self.common_step % push_every == 0,
+            fixed_command: self.fixed_command,
+        };
+        let robots = &mut self.robots;
+        let (obs, cobs) = (&mut self.obs, &mut self.critic_obs);
+        self.pool.install(|| {
+            robots
+                .par_iter_mut()
+                .zip(actions.par_chunks(NUM_ACTIONS))
+                .zip(obs.par_chunks_mut(NUM_OBS))
+                .zip(cobs.par_chunks_mut(NUM_CRITIC_OBS))
+                .for_each(|(((r, a), o), c)| r.step(&ctx, a, 0.0, o, c));
+        });
+        self.finished.clear();
+        for (i, r) in self.robots.iter_mut().enumerate() {
+            let o = r.outcome;
+            self.rewards[i] = o.reward;
+            self.dones[i] = o.done;
+            self.time_outs[i] = o.time_out;
+            self.fell[i] = o.fell;
+            if o.fault {
+                self.fault_resets += 1;
+            }
+            if let Some(e) = r.finished.take() {
+                self.finished.push(e);
+            }
+        }
+        Ok(())
+    }
+
+    /// Actor observations, 47 per robot.
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+    /// Critic observations, 50 per robot.
+    pub fn critic_obs(&self) -> &[f32] {
+        &self.critic_obs
+    }
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+    /// The episode ended at this step (termination, time-out or fault); the robot was reset and
+    /// its observation is the first of the new episode.
+    pub fn dones(&self) -> &[bool] {
+        &self.dones
+    }
+    /// The episode ended by time limit only (bootstrap the value, it is not a failure).
+    pub fn time_outs(&self) -> &[bool] {
+        &self.time_outs
+    }
+    /// The paper's fall criterion held at this step.
+    pub fn fell(&self) -> &[bool] {
+        &self.fell
+    }
+    /// Episodes that ended at the last step.
+    pub fn finished_episodes(&self) -> &[EpisodeRecord] {
+        &self.finished
+    }
+    /// Robots reset because their state became non-finite or MuJoCo flagged instability.
+    pub fn fault_resets(&self) -> u64 {
+        self.fault_resets
+    }
+
+    pub fn base_state(&self, robot: usize) -> BaseState {
+        self.robots[robot].base_state()
+    }
+    pub fn command(&self, robot: usize) -> [f64; 3] {
+        let c = self.robots[robot].command;
+        [c[0], c[1], c[2]]
+    }
+    pub fn friction(&self, robot: usize) -> f64 {
+        self.robots[robot].friction
+    }
+    pub fn added_mass(&self, robot: usize) -> f64 {
+        self.robots[robot].added_mass
+    }
+    pub fn episode_step(&self, robot: usize) -> u32 {
+        self.robots[robot].episode_step
+    }
+    pub fn dof_pos(&self, robot: usize) -> [f64; 12] {
+        self.robots[robot].dof_pos(&self.layout)
+    }
+    pub fn torques(&self, robot: usize) -> [f64; 12] {
+        self.robots[robot].torques
+    }
+
+    /// Overwrites a robot's base velocity (tests and scripted disturbances).
+    pub fn set_base_velocity(&mut self, robot: usize, lin: [f64; 3], ang: [f64; 3]) {
+        let mut w = mj::view_mut(&mut self.robots[robot].data);
+        w.qvel()[0..3].copy_from_slice(&lin);
+        w.qvel()[3..6].copy_from_slice(&ang);
+    }
+
+    /// Makes a robot's state non-finite, as a diverging simulation would; the next step must
+    /// detect it, reset the robot and count a fault (used by the robustness tests).
+    pub fn inject_fault(&mut self, robot: usize) {
+        let mut w = mj::view_mut(&mut self.robots[robot].data);
+        w.qvel()[7] = f64::NAN;
+    }
+
+    /// Names of the reward terms in the order of `EpisodeRecord::term_sums`.
+    pub fn term_names() -> [&'static str; NUM_TERMS] {
+        ALL_TERMS.map(|t| t.name())
+    }
+}

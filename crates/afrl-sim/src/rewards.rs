@@ -1,0 +1,297 @@
+//! Reward terms of unitree_rl_gym's G1 task and of the paper's Table 3, as raw (unscaled) values.
+//! The environment multiplies each by its scale, the policy dt and, for the configured penalty
+//! terms, the robot's penalty multiplier.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardTerm {
+    TrackingLinVel,
+    TrackingAngVel,
+    LinVelZ,
+    AngVelXy,
+    Orientation,
+    BaseHeight,
+    DofAcc,
+    DofVel,
+    ActionRate,
+    DofPosLimits,
+    Alive,
+    HipPos,
+    ContactNoVel,
+    FeetSwingHeight,
+    Contact,
+    FeetAirTime,
+    Collision,
+    Torques,
+}
+
+pub const ALL_TERMS: [RewardTerm; 18] = {
+    use RewardTerm::*;
+    [
+        TrackingLinVel,
+        TrackingAngVel,
+        LinVelZ,
+        AngVelXy,
+        Orientation,
+        BaseHeight,
+        DofAcc,
+        DofVel,
+        ActionRate,
+        DofPosLimits,
+        Alive,
+        HipPos,
+        ContactNoVel,
+        FeetSwingHeight,
+        Contact,
+        FeetAirTime,
+        Collision,
+        Torques,
+    ]
+};
+
+pub const NUM_TERMS: usize = ALL_TERMS.len();
+
+impl RewardTerm {
+    pub fn name(self) -> &'static str {
+        use RewardTerm::*;
+        match self {
+            TrackingLinVel => "tracking_lin_vel",
+            TrackingAngVel => "tracking_ang_vel",
+            LinVelZ => "lin_vel_z",
+            AngVelXy => "ang_vel_xy",
+            Orientation => "orientation",
+            BaseHeight => "base_height",
+            DofAcc => "dof_acc",
+            DofVel => "dof_vel",
+            ActionRate => "action_rate",
+            DofPosLimits => "dof_pos_limits",
+            Alive => "alive",
+            HipPos => "hip_pos",
+            ContactNoVel => "contact_no_vel",
+            FeetSwingHeight => "feet_swing_height",
+            Contact => "contact",
+            FeetAirTime => "feet_air_time",
+            Collision => "collision",
+            Torques => "torques",
+        }
+    }
+
+    pub fn index(self) -> usize {
+        ALL_TERMS.iter().position(|&t| t == self).unwrap()
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        ALL_TERMS.iter().copied().find(|t| t.name() == name)
+    }
+}
+
+/// Everything the terms need about one robot after one policy step (SI units, base frame where
+/// noted).
+pub struct RewardInputs<'a> {
+    pub command: [f64; 3],
+    /// Base linear velocity in the base frame.
+    pub lin_vel: [f64; 3],
+    /// Base angular velocity in the base frame.
+    pub ang_vel: [f64; 3],
+    pub projected_gravity: [f64; 3],
+    /// Base height above the terrain under it.
+    pub base_height: f64,
+    pub dof_pos: &'a [f64; 12],
+    pub dof_vel: &'a [f64; 12],
+    pub last_dof_vel: &'a [f64; 12],
+    pub actions: &'a [f32; 12],
+    pub last_actions: &'a [f32; 12],
+    pub torques: &'a [f64; 12],
+    pub soft_limits: &'a [[f64; 2]; 12],
+    pub policy_dt: f64,
+    /// Per foot (left, right): net contact force (world), linear velocity (world), height of the
+    /// ankle_roll origin above the terrain.
+    pub foot_force: [[f64; 3]; 2],
+    pub foot_vel: [[f64; 3]; 2],
+    pub foot_height: [f64; 2],
+    /// Per foot: the gait clock says this leg should be in stance.
+    pub stance: [bool; 2],
+    /// legged_gym's feet_air_time term, computed by the caller's air-time tracker.
+    pub air_time_reward: f64,
+    /// Penalized bodies touching something with |F| > 0.1 N.
+    pub collisions: usize,
+    pub tracking_sigma: f64,
+    pub base_height_target: f64,
+    pub swing_height_target: f64,
+}
+
+fn sq(x: f64) -> f64 {
+    x * x
+}
+
+/// Raw value of every term, in `ALL_TERMS` order.
+pub fn raw_terms(x: &RewardInputs) -> [f64; NUM_TERMS] {
+    let mut out = [0.0; NUM_TERMS];
+    for t in ALL_TERMS {
+        out[t.index()] = raw_term(t, x);
+    }
+    out
+}
+
+fn raw_term(t: RewardTerm, x: &RewardInputs) -> f64 {
+    use RewardTerm::*;
+    let foot_contact_norm = |i: usize| {
+        let f = x.foot_force[i];
+        (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() > 1.0
+    };
+    match t {
+        TrackingLinVel => {
+            let e = sq(x.command[0] - x.lin_vel[0]) + sq(x.command[1] - x.lin_vel[1]);
+            (-e / x.tracking_sigma).exp()
+        }
+        TrackingAngVel => (-sq(x.command[2] - x.ang_vel[2]) / x.tracking_sigma).exp(),
+        LinVelZ => sq(x.lin_vel[2]),
+        AngVelXy => sq(x.ang_vel[0]) + sq(x.ang_vel[1]),
+        Orientation => sq(x.projected_gravity[0]) + sq(x.projected_gravity[1]),
+        BaseHeight => sq(x.base_height - x.base_height_target),
+        DofAcc => (0..12).map(|i| sq((x.last_dof_vel[i] - x.dof_vel[i]) / x.policy_dt)).sum(),
+        DofVel => x.dof_vel.iter().map(|v| v * v).sum(),
+        ActionRate => (0..12).map(|i| sq((x.last_actions[i] - x.actions[i]) as f64)).sum(),
+        DofPosLimits => (0..12)
+            .map(|i| {
+                let [lo, hi] = x.soft_limits[i];
+                let q = x.dof_pos[i];
+                (lo - q).max(0.0) + (q - hi).max(0.0)
+            })
+            .sum(),
+        Alive => 1.0,
+        HipPos => [1, 2, 7, 8].iter().map(|&i| sq(x.dof_pos[i])).sum(),
+        ContactNoVel => (0..2)
+            .filter(|&i| foot_contact_norm(i))
+            .map(|i| x.foot_vel[i].iter().map(|v| v * v).sum::<f64>())
+            .sum(),
+        FeetSwingHeight => (0..2)
+            .filter(|&i| !foot_contact_norm(i))
+            .map(|i| sq(x.foot_height[i] - x.swing_height_target))
+            .sum(),
+        Contact => (0..2).filter(|&i| (x.foot_force[i][2] > 1.0) == x.stance[i]).count() as f64,
+        FeetAirTime => x.air_time_reward,
+        Collision => x.collisions as f64,
+        Torques => x.torques.iter().map(|t| t * t).sum(),
+    }
+}
+
+/// legged_gym's feet air-time bookkeeping: reward (t_air - 0.5) at first contact, only when the
+/// planar command is non-zero. Contact is filtered with the previous step's because PhysX (and
+/// MuJoCo) contacts flicker on the first frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AirTime {
+    pub air_time: [f64; 2],
+    pub last_contact: [bool; 2],
+}
+
+impl AirTime {
+    pub fn update(&mut self, contact_z: [bool; 2], dt: f64, planar_command_norm: f64) -> f64 {
+        let mut rew = 0.0;
+        for i in 0..2 {
+            let filt = contact_z[i] || self.last_contact[i];
+            let first_contact = self.air_time[i] > 0.0 && filt;
+            self.air_time[i] += dt;
+            if first_contact {
+                rew += self.air_time[i] - 0.5;
+            }
+            if filt {
+                self.air_time[i] = 0.0;
+            }
+            self.last_contact[i] = contact_z[i];
+        }
+        if planar_command_norm > 0.1 {
+            rew
+        } else {
+            0.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs<'a>(z: &'a [f64; 12], a: &'a [f32; 12], lim: &'a [[f64; 2]; 12]) -> RewardInputs<'a> {
+        RewardInputs {
+            command: [0.5, 0.0, 0.0],
+            lin_vel: [0.5, 0.0, 0.0],
+            ang_vel: [0.0; 3],
+            projected_gravity: [0.0, 0.0, -1.0],
+            base_height: 0.78,
+            dof_pos: z,
+            dof_vel: z,
+            last_dof_vel: z,
+            actions: a,
+            last_actions: a,
+            torques: z,
+            soft_limits: lim,
+            policy_dt: 0.02,
+            foot_force: [[0.0, 0.0, 200.0], [0.0; 3]],
+            foot_vel: [[0.0; 3]; 2],
+            foot_height: [0.03, 0.08],
+            stance: [true, false],
+            air_time_reward: 0.0,
+            collisions: 0,
+            tracking_sigma: 0.25,
+            base_height_target: 0.78,
+            swing_height_target: 0.08,
+        }
+    }
+
+    #[test]
+    fn perfect_state_gives_maximal_tracking_and_no_penalty() {
+        let z = [0.0; 12];
+        let a = [0.0f32; 12];
+        let lim = [[-1.0, 1.0]; 12];
+        let r = raw_terms(&inputs(&z, &a, &lim));
+        assert_eq!(r[RewardTerm::TrackingLinVel.index()], 1.0);
+        assert_eq!(r[RewardTerm::Contact.index()], 2.0);
+        assert_eq!(r[RewardTerm::FeetSwingHeight.index()], 0.0);
+        assert_eq!(r[RewardTerm::BaseHeight.index()], 0.0);
+        assert_eq!(r[RewardTerm::DofPosLimits.index()], 0.0);
+    }
+
+    #[test]
+    fn formulas_match_the_sheet() {
+        let mut q = [0.0; 12];
+        q[1] = 0.1;
+        q[2] = -0.2;
+        q[0] = 1.5; // 0.5 beyond the soft upper limit of 1.0
+        let a = [0.0f32; 12];
+        let lim = [[-1.0, 1.0]; 12];
+        let mut x = inputs(&q, &a, &lim);
+        x.lin_vel = [0.0, 0.5, 0.3];
+        x.ang_vel = [0.1, 0.2, 0.5];
+        let r = raw_terms(&x);
+        let e: f64 = 0.25 + 0.25;
+        assert!((r[RewardTerm::TrackingLinVel.index()] - (-e / 0.25).exp()).abs() < 1e-12);
+        assert!((r[RewardTerm::TrackingAngVel.index()] - (-0.25f64 / 0.25).exp()).abs() < 1e-12);
+        assert!((r[RewardTerm::LinVelZ.index()] - 0.09).abs() < 1e-12);
+        assert!((r[RewardTerm::AngVelXy.index()] - 0.05).abs() < 1e-12);
+        assert!((r[RewardTerm::HipPos.index()] - 0.05).abs() < 1e-12);
+        assert!((r[RewardTerm::DofPosLimits.index()] - 0.5).abs() < 1e-12);
+        assert!((r[RewardTerm::DofVel.index()] - (2.25 + 0.01 + 0.04)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn air_time_rewards_first_contact_after_a_swing() {
+        let mut at = AirTime::default();
+        let mut total = 0.0;
+        // Left foot swings for 30 steps of 0.02 s, then lands.
+        for _ in 0..30 {
+            total += at.update([false, true], 0.02, 0.5);
+        }
+        assert_eq!(total, 0.0);
+        let r = at.update([true, true], 0.02, 0.5);
+        assert!((r - (31.0 * 0.02 - 0.5)).abs() < 1e-9, "{r}");
+        // Without a moving command nothing is rewarded.
+        let mut at2 = AirTime::default();
+        for _ in 0..30 {
+            at2.update([false, true], 0.02, 0.0);
+        }
+        assert_eq!(at2.update([true, true], 0.02, 0.0), 0.0);
+    }
+}

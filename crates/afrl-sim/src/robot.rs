@@ -1,0 +1,514 @@
+//! One simulated G1: its MuJoCo model and data, and the per-robot state the task needs between
+//! policy steps (commands, previous action, gait clock, air time, episode sums, RNG).
+
+use crate::config::{EnvConfig, TerminationRule};
+use crate::math::{self, Quat};
+use crate::mj::{self, Data};
+use crate::model::{DEFAULT_POSE, NUM_DOF};
+use crate::rewards::{self, AirTime, RewardInputs, NUM_TERMS};
+use mujoco_rs::prelude::MjModel;
+use rand::Rng;
+use rand_pcg::Pcg64;
+
+pub const NUM_OBS: usize = 47;
+pub const NUM_CRITIC_OBS: usize = 50;
+pub const NUM_ACTIONS: usize = NUM_DOF;
+
+/// MuJoCo warnings that mean the state blew up.
+const INSTABILITY_WARNINGS: [usize; 4] = {
+    use mujoco_rs::mujoco_c::mjtWarning::*;
+    [mjWARN_BADQPOS as usize, mjWARN_BADQVEL as usize, mjWARN_BADQACC as usize, mjWARN_BADCTRL as usize]
+};
+
+/// Indices into the MuJoCo model, shared by all robots (their models differ only in parameters).
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub qadr: [usize; NUM_DOF],
+    pub vadr: [usize; NUM_DOF],
+    pub pelvis: usize,
+    pub feet: [usize; 2],
+    pub termination_bodies: Vec<usize>,
+    pub penalized_bodies: Vec<usize>,
+    pub geom_body: Vec<usize>,
+    pub nbody: usize,
+    pub soft_limits: [[f64; 2]; NUM_DOF],
+}
+
+impl Layout {
+    pub fn new(m: &MjModel, soft_fraction: f64) -> Result<Self, mj::MjError> {
+        use crate::model::*;
+        let mv = mj::ModelView(m.ffi());
+        let mut qadr = [0; NUM_DOF];
+        let mut vadr = [0; NUM_DOF];
+        let mut soft_limits = [[0.0; 2]; NUM_DOF];
+        for (i, name) in JOINT_NAMES.iter().enumerate() {
+            let j = mj::name2id(m, mj::OBJ_JOINT, name)?;
+            qadr[i] = mv.jnt_qposadr()[j] as usize;
+            vadr[i] = mv.jnt_dofadr()[j] as usize;
+            let (lo, hi) = (mv.jnt_range()[2 * j], mv.jnt_range()[2 * j + 1]);
+            let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0 * soft_fraction);
+            soft_limits[i] = [mid - half, mid + half];
+        }
+        let body = |n: &str| mj::name2id(m, mj::OBJ_BODY, n);
+        let mut penalized = Vec::new();
+        for n in PENALIZED_BODIES.iter().chain(PENALIZED_KNEES.iter()) {
+            penalized.push(body(n)?);
+        }
+        Ok(Self {
+            qadr,
+            vadr,
+            pelvis: body("pelvis")?,
+            feet: [body(FOOT_BODIES[0])?, body(FOOT_BODIES[1])?],
+            termination_bodies: TERMINATION_BODIES.iter().map(|n| body(n)).collect::<Result<_, _>>()?,
+            penalized_bodies: penalized,
+            geom_body: mv.geom_bodyid().iter().map(|&b| b as usize).collect(),
+            nbody: mv.body_mass().len(),
+            soft_limits,
+        })
+    }
+}
+
+/// What the environment passes to every robot for one step.
+pub struct StepContext<'a> {
+    pub cfg: &'a EnvConfig,
+    pub layout: &'a Layout,
+    /// Current reward scales (may be changed at run time, e.g. by the terrain controller).
+    pub scales: &'a [f64; NUM_TERMS],
+    /// Terms that the penalty multiplier scales.
+    pub multiplied: &'a [bool; NUM_TERMS],
+    pub push_now: bool,
+    /// Fixed command (vx, vy, wz) instead of sampled ones, e.g. for `afrl play`.
+    pub fixed_command: Option<[f64; 3]>,
+}
+
+/// A finished episode of one robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeRecord {
+    pub robot: usize,
+    pub length: u32,
+    pub total_reward: f64,
+    /// Sum over the episode of each term's contribution to the reward (scaled, multiplied).
+    pub term_sums: [f64; NUM_TERMS],
+    pub time_out: bool,
+    /// The paper's fall criterion fired at some step of the episode.
+    pub fell: bool,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepOutcome {
+    pub reward: f32,
+    pub done: bool,
+    pub time_out: bool,
+    /// The paper's fall criterion holds at this step.
+    pub fell: bool,
+    /// The state became non-finite or MuJoCo flagged instability; the robot was reset.
+    pub fault: bool,
+}
+
+/// Base state in the quantities the observation and rewards use.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BaseState {
+    pub pos: [f64; 3],
+    pub quat: Quat,
+    /// World-frame linear velocity.
+    pub lin_vel_world: [f64; 3],
+    pub lin_vel: [f64; 3],
+    pub ang_vel: [f64; 3],
+    pub gravity: [f64; 3],
+}
+
+pub struct Robot {
+    pub index: usize,
+    pub data: Data,
+    pub rng: Pcg64,
+    /// vx, vy, yaw rate, heading target.
+    pub command: [f64; 4],
+    pub actions: [f32; NUM_ACTIONS],
+    pub last_actions: [f32; NUM_ACTIONS],
+    pub last_dof_vel: [f64; NUM_DOF],
+    pub torques: [f64; NUM_DOF],
+    pub air_time: AirTime,
+    pub episode_step: u32,
+    pub episode_sums: [f64; NUM_TERMS],
+    pub episode_return: f64,
+    pub episode_fell: bool,
+    pub penalty_multiplier: f32,
+    pub friction: f64,
+    pub added_mass: f64,
+    warnings_seen: [i32; 4],
+    pub outcome: StepOutcome,
+    pub finished: Option<EpisodeRecord>,
+    body_force: Vec<[f64; 3]>,
+}
+
+impl Robot {
+    pub fn new(index: usize, model: MjModel, cfg: &EnvConfig, layout: &Layout, seed: u64) -> Self {
+        // One PCG stream per robot: results do not depend on how robots are spread over threads.
+        let mut rng = Pcg64::new(0xcafe_f00d_d15e_a5e5_u128 ^ ((seed as u128) << 64), index as u128);
+        let mut model = model;
+        let dr = &cfg.domain_rand;
+        let friction = if dr.randomize_friction { rng.random_range(dr.friction_range[0]..=dr.friction_range[1]) } else { 1.0 };
+        let added_mass = if dr.randomize_base_mass { rng.random_range(dr.added_mass_range[0]..=dr.added_mass_range[1]) } else { 0.0 };
+        {
+            let gb = &layout.geom_body;
+            let fr = mj::geom_friction_mut(&mut model);
+            for (g, &b) in gb.iter().enumerate() {
+                if b != 0 {
+                    fr[3 * g] = friction;
+                }
+            }
+            mj::body_mass_mut(&mut model)[layout.pelvis] += added_mass;
+        }
+        let mut data = Data::new(Box::new(model));
+        unsafe {
+            let m: *mut mujoco_rs::mujoco_c::mjModel = data.model_mut().ffi_mut();
+            mujoco_rs::mujoco_c::mj_setConst(m, data.ffi_mut());
+        }
+        let mut r = Self {
+            index,
+            data,
+            rng,
+            command: [0.0; 4],
+            actions: [0.0; NUM_ACTIONS],
+            last_actions: [0.0; NUM_ACTIONS],
+            last_dof_vel: [0.0; NUM_DOF],
+            torques: [0.0; NUM_DOF],
+            air_time: AirTime::default(),
+            episode_step: 0,
+            episode_sums: [0.0; NUM_TERMS],
+            episode_return: 0.0,
+            episode_fell: false,
+            penalty_multiplier: 1.0,
+            friction,
+            added_mass,
+            warnings_seen: [0; 4],
+            outcome: StepOutcome::default(),
+            finished: None,
+            body_force: vec![[0.0; 3]; layout.nbody],
+        };
+        r.reset(cfg, layout, None);
+        r
+    }
+
+    /// New episode: randomized initial state and a new command.
+    pub fn reset(&mut self, cfg: &EnvConfig, layout: &Layout, fixed_command: Option<[f64; 3]>) {
+        mj::reset(&mut self.data);
+        let init = &cfg.init;
+        let mut q = [0.0; NUM_DOF];
+        for (i, qi) in q.iter_mut().enumerate() {
+            let s = if init.joint_scale[0] < init.joint_scale[1] { self.rng.random_range(init.joint_scale[0]..init.joint_scale[1]) } else { init.joint_scale[0] };
+            *qi = DEFAULT_POSE[i] * s;
+        }
+        let mut v0 = [0.0; 6];
+        if init.base_velocity > 0.0 {
+            for v in v0.iter_mut() {
+                *v = self.rng.random_range(-init.base_velocity..init.base_velocity);
+            }
+        }
+        {
+            let mut w = mj::view_mut(&mut self.data);
+            let qpos = w.qpos();
+            qpos[0..7].copy_from_slice(&[0.0, 0.0, init.spawn_height, 1.0, 0.0, 0.0, 0.0]);
+            for i in 0..NUM_DOF {
+                qpos[layout.qadr[i]] = q[i];
+            }
+            let qvel = w.qvel();
+            qvel.fill(0.0);
+            qvel[0..6].copy_from_slice(&v0);
+        }
+        mj::forward(&mut self.data);
+        self.actions = [0.0; NUM_ACTIONS];
+        self.last_actions = [0.0; NUM_ACTIONS];
+        self.last_dof_vel = [0.0; NUM_DOF];
+        self.torques = [0.0; NUM_DOF];
+        self.air_time = AirTime::default();
+        self.episode_step = 0;
+        self.episode_sums = [0.0; NUM_TERMS];
+        self.episode_return = 0.0;
+        self.episode_fell = false;
+        self.warnings_seen = self.warning_counts();
+        self.resample_command(cfg, fixed_command);
+    }
+
+    fn warning_counts(&self) -> [i32; 4] {
+        let v = mj::view(&self.data);
+        INSTABILITY_WARNINGS.map(|w| v.warning_count(w))
+    }
+
+    fn resample_command(&mut self, cfg: &EnvConfig, fixed: Option<[f64; 3]>) {
+        if let Some(c) = fixed {
+            self.command = [c[0], c[1], c[2], 0.0];
+            return;
+        }
+        let c = &cfg.commands;
+        let mut u = |r: [f64; 2]| if r[0] < r[1] { self.rng.random_range(r[0]..r[1]) } else { r[0] };
+        let vx = u(c.lin_vel_x);
+        let vy = u(c.lin_vel_y);
+        let (wz, heading) = if c.heading_command { (0.0, u(c.heading)) } else { (u(c.ang_vel_yaw), 0.0) };
+        let keep = (vx * vx + vy * vy).sqrt() > c.zero_below;
+        self.command = if keep { [vx, vy, wz, heading] } else { [0.0, 0.0, wz, heading] };
+    }
+
+    pub fn dof_pos(&self, layout: &Layout) -> [f64; NUM_DOF] {
+        let v = mj::view(&self.data);
+        layout.qadr.map(|a| v.qpos()[a])
+    }
+
+    pub fn dof_vel(&self, layout: &Layout) -> [f64; NUM_DOF] {
+        let v = mj::view(&self.data);
+        layout.vadr.map(|a| v.qvel()[a])
+    }
+
+    pub fn base_state(&self) -> BaseState {
+        let v = mj::view(&self.data);
+        let qp = v.qpos();
+        let qv = v.qvel();
+        let quat = [qp[3], qp[4], qp[5], qp[6]];
+        let lin_vel_world = [qv[0], qv[1], qv[2]];
+        BaseState {
+            pos: [qp[0], qp[1], qp[2]],
+            quat,
+            lin_vel_world,
+            lin_vel: math::rotate_inverse(quat, lin_vel_world),
+            // MuJoCo's free-joint angular velocity is already in the body frame.
+            ang_vel: [qv[3], qv[4], qv[5]],
+            gravity: math::rotate_inverse(quat, [0.0, 0.0, -1.0]),
+        }
+    }
+
+    /// Applies one policy action: PD torques at every physics step for `decimation` steps.
+    fn apply_action(&mut self, cfg: &EnvConfig, layout: &Layout, action: &[f32]) {
+        let clip = cfg.control.clip_actions as f32;
+        for (a, &x) in self.actions.iter_mut().zip(action) {
+            *a = x.clamp(-clip, clip);
+        }
+        let scale = cfg.control.action_scale;
+        let target: [f64; NUM_DOF] = std::array::from_fn(|i| DEFAULT_POSE[i] + scale * self.actions[i] as f64);
+        let (kp, kd) = (&cfg.control.kp, &cfg.control.kd);
+        for _ in 0..cfg.sim.decimation {
+            let v = mj::view(&self.data);
+            let (qp, qv) = (v.qpos(), v.qvel());
+            for i in 0..NUM_DOF {
+                let tau = kp[i] * (target[i] - qp[layout.qadr[i]]) - kd[i] * qv[layout.vadr[i]];
+                let lim = crate::model::EFFORT_LIMIT[i];
+                self.torques[i] = tau.clamp(-lim, lim);
+            }
+            mj::view_mut(&mut self.data).ctrl().copy_from_slice(&self.torques);
+            mj::step(&mut self.data);
+        }
+    }
+
+    fn state_is_bad(&self) -> bool {
+        let v = mj::view(&self.data);
+        self.warning_counts() != self.warnings_seen || !v.qpos().iter().all(|x| x.is_finite()) || !v.qvel().iter().all(|x| x.is_finite())
+    }
+
+    /// Net contact force on every body from contacts with the world (legged_gym's
+    /// net_contact_forces), from the last physics step.
+    fn accumulate_contact_forces(&mut self, layout: &Layout) {
+        for f in self.body_force.iter_mut() {
+            *f = [0.0; 3];
+        }
+        let contacts = mj::view(&self.data).contacts();
+        for (i, c) in contacts.iter().enumerate() {
+            let (b1, b2) = (layout.geom_body[c.geom1 as usize], layout.geom_body[c.geom2 as usize]);
+            // The force acts on geom2 along the contact normal (which points from geom1 to geom2).
+            let (body, sign) = match (b1, b2) {
+                (0, 0) => continue,
+                (0, b) => (b, 1.0),
+                (b, 0) => (b, -1.0),
+                _ => continue,
+            };
+            let f = mj::contact_force_world(&self.data, i);
+            for k in 0..3 {
+                self.body_force[body][k] += sign * f[k];
+            }
+        }
+    }
+
+    /// One policy step; writes the next observations into `obs` and `critic_obs`.
+    pub fn step(&mut self, ctx: &StepContext, action: &[f32], ground_height: f64, obs: &mut [f32], critic_obs: &mut [f32]) {
+        let cfg = ctx.cfg;
+        let layout = ctx.layout;
+        self.finished = None;
+        if !action.iter().all(|a| a.is_finite()) {
+            self.fault_reset(ctx, obs, critic_obs);
+            return;
+        }
+        self.apply_action(cfg, layout, action);
+        if self.state_is_bad() {
+            self.fault_reset(ctx, obs, critic_obs);
+            return;
+        }
+        self.episode_step += 1;
+        let policy_dt = cfg.sim.policy_dt();
+        let base = self.base_state();
+        let dof_pos = self.dof_pos(layout);
+        let dof_vel = self.dof_vel(layout);
+
+        let resample_steps = (cfg.commands.resampling_time_s / policy_dt).round().max(1.0) as u32;
+        if self.episode_step % resample_steps == 0 {
+            self.resample_command(cfg, ctx.fixed_command);
+        }
+        if cfg.commands.heading_command && ctx.fixed_command.is_none() {
+            let err = math::wrap_to_pi(self.command[3] - math::heading(base.quat));
+            self.command[2] = (cfg.commands.heading_stiffness * err).clamp(-1.0, 1.0);
+        }
+        if ctx.push_now {
+            let p = cfg.domain_rand.max_push_vel_xy;
+            let (vx, vy) = (self.rng.random_range(-p..=p), self.rng.random_range(-p..=p));
+            let mut w = mj::view_mut(&mut self.data);
+            w.qvel()[0] = vx;
+            w.qvel()[1] = vy;
+        }
+
+        self.accumulate_contact_forces(layout);
+        let foot_force = layout.feet.map(|b| self.body_force[b]);
+        let foot_vel = layout.feet.map(|b| mj::body_linear_velocity(&self.data, b));
+        let xpos = mj::view(&self.data).xpos();
+        let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ground_height);
+        let phase = self.phase(cfg);
+        let stance = phase.map(|p| p < cfg.rewards.stance_fraction);
+        let contact_z = foot_force.map(|f| f[2] > 1.0);
+        let cmd_norm = (self.command[0].powi(2) + self.command[1].powi(2)).sqrt();
+        let air_time_reward = self.air_time.update(contact_z, policy_dt, cmd_norm);
+        let norm = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        let collisions = layout.penalized_bodies.iter().filter(|&&b| norm(self.body_force[b]) > 0.1).count();
+        let trunk_contact = layout.termination_bodies.iter().any(|&b| norm(self.body_force[b]) > cfg.termination.contact_force);
+
+        let base_height = base.pos[2] - ground_height;
+        let r = &cfg.rewards;
+        let raw = rewards::raw_terms(&RewardInputs {
+            command: [self.command[0], self.command[1], self.command[2]],
+            lin_vel: base.lin_vel,
+            ang_vel: base.ang_vel,
+            projected_gravity: base.gravity,
+            base_height,
+            dof_pos: &dof_pos,
+            dof_vel: &dof_vel,
+            last_dof_vel: &self.last_dof_vel,
+            actions: &self.actions,
+            last_actions: &self.last_actions,
+            torques: &self.torques,
+            soft_limits: &layout.soft_limits,
+            policy_dt,
+            foot_force,
+            foot_vel,
+            foot_height,
+            stance,
+            air_time_reward,
+            collisions,
+            tracking_sigma: r.tracking_sigma,
+            base_height_target: r.base_height_target,
+            swing_height_target: r.feet_swing_height_target,
+        });
+        let mut total = 0.0;
+        for k in 0..NUM_TERMS {
+            let mult = if ctx.multiplied[k] { self.penalty_multiplier as f64 } else { 1.0 };
+            let v = ctx.scales[k] * policy_dt * raw[k] * mult;
+            self.episode_sums[k] += v;
+            total += v;
+        }
+        if r.only_positive {
+            total = total.max(0.0);
+        }
+        self.episode_return += total;
+
+        let (roll, pitch) = math::roll_pitch(base.quat);
+        let ev = &cfg.evaluation;
+        let fell = base_height < ev.min_base_height || pitch.abs() > ev.max_tilt || roll.abs() > ev.max_tilt;
+        self.episode_fell |= fell;
+        let t = &cfg.termination;
+        let terminated = match t.rule {
+            TerminationRule::Training => trunk_contact || pitch.abs() > t.max_pitch || roll.abs() > t.max_roll,
+            TerminationRule::Evaluation => fell,
+        };
+        let max_steps = (cfg.episode_length_s / policy_dt).round() as u32;
+        let time_out = !terminated && self.episode_step >= max_steps;
+        self.last_actions = self.actions;
+        self.last_dof_vel = dof_vel;
+        self.outcome = StepOutcome { reward: total as f32, done: terminated || time_out, time_out, fell, fault: false };
+        if self.outcome.done {
+            self.finished = Some(EpisodeRecord {
+                robot: self.index,
+                length: self.episode_step,
+                total_reward: self.episode_return,
+                term_sums: self.episode_sums,
+                time_out,
+                fell: self.episode_fell,
+            });
+            self.reset(cfg, layout, ctx.fixed_command);
+            let base = self.base_state();
+            self.write_obs(cfg, layout, &base, obs, critic_obs);
+        } else {
+            self.write_obs(cfg, layout, &base, obs, critic_obs);
+        }
+        if !obs.iter().chain(critic_obs.iter()).all(|x| x.is_finite()) {
+            self.fault_reset(ctx, obs, critic_obs);
+        }
+    }
+
+    fn fault_reset(&mut self, ctx: &StepContext, obs: &mut [f32], critic_obs: &mut [f32]) {
+        self.reset(ctx.cfg, ctx.layout, ctx.fixed_command);
+        let base = self.base_state();
+        self.write_obs(ctx.cfg, ctx.layout, &base, obs, critic_obs);
+        self.outcome = StepOutcome { reward: 0.0, done: true, time_out: false, fell: false, fault: true };
+    }
+
+    /// Gait clock of each leg in [0, 1): time since the episode start.
+    pub fn phase(&self, cfg: &EnvConfig) -> [f64; 2] {
+        let t = self.episode_step as f64 * cfg.sim.policy_dt();
+        let p = (t % cfg.rewards.gait_period) / cfg.rewards.gait_period;
+        [p, (p + cfg.rewards.gait_offset) % 1.0]
+    }
+
+    /// The observation layout of unitree_rl_gym's G1 (facts sheet), noise on the actor part only.
+    pub fn write_obs(&mut self, cfg: &EnvConfig, layout: &Layout, base: &BaseState, obs: &mut [f32], critic_obs: &mut [f32]) {
+        let dof_pos = self.dof_pos(layout);
+        let dof_vel = self.dof_vel(layout);
+        let phase = self.phase(cfg)[0];
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let mut clean = [0.0f64; NUM_OBS];
+        let ang_scale = 0.25;
+        let dof_vel_scale = 0.05;
+        for k in 0..3 {
+            clean[k] = base.ang_vel[k] * ang_scale;
+            clean[3 + k] = base.gravity[k];
+        }
+        clean[6] = self.command[0] * 2.0;
+        clean[7] = self.command[1] * 2.0;
+        clean[8] = self.command[2] * 0.25;
+        for i in 0..NUM_DOF {
+            clean[9 + i] = dof_pos[i] - DEFAULT_POSE[i];
+            clean[21 + i] = dof_vel[i] * dof_vel_scale;
+            clean[33 + i] = self.actions[i] as f64;
+        }
+        clean[45] = (two_pi * phase).sin();
+        clean[46] = (two_pi * phase).cos();
+
+        let clip = cfg.control.clip_observations;
+        critic_obs[0] = (base.lin_vel[0] * 2.0).clamp(-clip, clip) as f32;
+        critic_obs[1] = (base.lin_vel[1] * 2.0).clamp(-clip, clip) as f32;
+        critic_obs[2] = (base.lin_vel[2] * 2.0).clamp(-clip, clip) as f32;
+        for k in 0..NUM_OBS {
+            critic_obs[3 + k] = clean[k].clamp(-clip, clip) as f32;
+        }
+        let n = &cfg.noise;
+        for k in 0..NUM_OBS {
+            let amp = if !n.enabled {
+                0.0
+            } else {
+                n.level
+                    * match k {
+                        0..=2 => n.ang_vel * ang_scale,
+                        3..=5 => n.gravity,
+                        9..=20 => n.dof_pos,
+                        21..=32 => n.dof_vel * dof_vel_scale,
+                        _ => 0.0,
+                    }
+            };
+            let noisy = if amp > 0.0 { clean[k] + amp * (2.0 * self.rng.random::<f64>() - 1.0) } else { clean[k] };
+            obs[k] = noisy.clamp(-clip, clip) as f32;
+        }
+    }
+}
