@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 
 mod bench_env;
 mod config_file;
+mod play;
 
 #[derive(Parser)]
 #[command(name = "afrl", version, about = "Adaptive fuzzy reward shaping for G1 humanoid locomotion on MuJoCo")]
@@ -13,6 +14,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a policy on the nominal robot and report survival, distance and tracking.
+    Play(play::PlayArgs),
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -27,6 +30,7 @@ enum BenchCommand {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Play(a) => play::run(a),
         Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
     };
     if let Err(e) = result {

@@ -250,6 +250,15 @@ impl VecEnv {
     pub fn dof_pos(&self, robot: usize) -> [f64; 12] {
         self.robots[robot].dof_pos(&self.layout)
     }
+    /// Net world-frame contact force on the left and right foot at the last step (N).
+    pub fn foot_forces(&self, robot: usize) -> [[f64; 3]; 2] {
+        self.robots[robot].foot_force
+    }
+    /// World positions of the left and right ankle_roll origins (as of the last physics step).
+    pub fn foot_positions(&self, robot: usize) -> [[f64; 3]; 2] {
+        let x = mj::view(&self.robots[robot].data).xpos();
+        self.layout.feet.map(|b| [x[3 * b], x[3 * b + 1], x[3 * b + 2]])
+    }
     pub fn torques(&self, robot: usize) -> [f64; 12] {
         self.robots[robot].torques
     }

@@ -198,12 +198,13 @@ pub fn g1_mjcf(opts: &ModelOptions) -> String {
 
 fn flat_floor(friction: f64) -> String {
     format!(
-        r#"<geom name="floor" type="plane" size="0 0 0.05" friction="{friction} 0.005 0.0001" contype="1" conaffinity="2" rgba="0.8 0.8 0.8 1"/>"#
+        r#"<geom name="floor" type="plane" size="0 0 0.05" friction="{friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#
     )
 }
 
 /// The MJCF text of the G1 with the given world geometry (floor, heightfield, ...) in place of the
-/// flat plane. World geoms must use contype 1 / conaffinity 2 to collide with the robot.
+/// flat plane. World geoms must use contype 1 / conaffinity 2 to collide with the robot, and
+/// priority 0 so that the robot's (randomized) friction governs the contact.
 pub fn g1_mjcf_with_ground(opts: &ModelOptions, ground: &str) -> String {
     let actuators: String = JOINT_NAMES
         .iter()

@@ -136,6 +136,8 @@ pub struct Robot {
     pub friction: f64,
     pub added_mass: f64,
     warnings_seen: [i32; 4],
+    /// Net world-frame contact force on each foot at the last step.
+    pub foot_force: [[f64; 3]; 2],
     pub outcome: StepOutcome,
     pub finished: Option<EpisodeRecord>,
     body_force: Vec<[f64; 3]>,
@@ -182,6 +184,7 @@ impl Robot {
             friction,
             added_mass,
             warnings_seen: [0; 4],
+            foot_force: [[0.0; 3]; 2],
             outcome: StepOutcome::default(),
             finished: None,
             body_force: vec![[0.0; 3]; layout.nbody],
@@ -364,6 +367,7 @@ impl Robot {
 
         self.accumulate_contact_forces(layout);
         let foot_force = layout.feet.map(|b| self.body_force[b]);
+        self.foot_force = foot_force;
         let foot_vel = layout.feet.map(|b| mj::body_linear_velocity(&self.data, b));
         let xpos = mj::view(&self.data).xpos();
         let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ground_height);

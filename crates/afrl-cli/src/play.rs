@@ -1,0 +1,201 @@
+//! `afrl play`: run a policy deterministically on the nominal robot and measure it with the
+//! paper's evaluation criterion (section 4.2) plus how far the robot actually moved.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct PlayArgs {
+    /// Actor as safetensors: rsl_rl/unitree_rl_gym tensor names, or an afrl checkpoint.
+    #[arg(long)]
+    policy: PathBuf,
+    /// Command vx,vy,wz (m/s, m/s, rad/s).
+    #[arg(long, default_value = "0.5,0,0", allow_hyphen_values = true)]
+    cmd: String,
+    /// Seconds to run.
+    #[arg(long, default_value_t = 20.0)]
+    seconds: f64,
+    #[arg(long, default_value_t = 100)]
+    robots: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Physics time step (s); Unitree's MuJoCo deploy uses 0.002 with --decimation 10.
+    #[arg(long)]
+    sim_dt: Option<f64>,
+    #[arg(long)]
+    decimation: Option<usize>,
+    /// Env config (TOML) to start from; `play` still uses the nominal robot unless asked.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Keep the config's domain randomization (friction, added mass, pushes).
+    #[arg(long)]
+    randomize: bool,
+    /// Keep the config's observation noise.
+    #[arg(long)]
+    noise: bool,
+    /// Keep the config's reset noise (joint scaling, base velocity).
+    #[arg(long)]
+    reset_noise: bool,
+    /// Worker threads (0 = all logical CPUs).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct PlayReport {
+    pub robots: usize,
+    pub seconds: f64,
+    pub command: [f64; 3],
+    pub sim_dt: f64,
+    pub decimation: usize,
+    /// Robots that never met the fall criterion (base < 0.3 m, |pitch| or |roll| > 0.5 rad).
+    pub survival_rate: f64,
+    pub falls: usize,
+    /// Mean displacement along world x until the end or the first fall (m).
+    pub mean_dx_m: f64,
+    /// Mean of each robot's displacement along x divided by its time upright (m/s).
+    pub mean_vx_mps: f64,
+    /// Mean over robots and upright steps of |cmd_xy - v_xy| in the base frame (m/s).
+    pub tracking_error_mps: f64,
+    pub mean_abs_yaw_rate_error: f64,
+    pub fault_resets: u64,
+}
+
+fn parse_cmd(s: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().with_context(|| format!("--cmd: `{p}` is not a number")))
+        .collect::<Result<_>>()?;
+    if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
+        bail!("--cmd takes three finite numbers VX,VY,WZ, got `{s}`");
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+pub fn run(a: PlayArgs) -> Result<()> {
+    let cmd = parse_cmd(&a.cmd)?;
+    if !(a.seconds.is_finite() && a.seconds > 0.0) {
+        bail!("--seconds must be > 0, got {}", a.seconds);
+    }
+    if a.robots == 0 {
+        bail!("--robots must be at least 1");
+    }
+    let base = crate::config_file::env_config(a.config.as_deref())?;
+    let mut cfg = base.clone().for_evaluation();
+    if a.randomize {
+        cfg.domain_rand = base.domain_rand.clone();
+    }
+    if a.noise {
+        cfg.noise = base.noise.clone();
+    }
+    if !a.reset_noise {
+        cfg.init.joint_scale = [1.0, 1.0];
+        cfg.init.base_velocity = 0.0;
+    }
+    if let Some(dt) = a.sim_dt {
+        cfg.sim.dt = dt;
+    }
+    if let Some(d) = a.decimation {
+        cfg.sim.decimation = d;
+    }
+    cfg.threads = a.threads;
+    // No time-out inside the run: one episode per robot.
+    cfg.episode_length_s = cfg.episode_length_s.max(a.seconds + 1.0);
+    cfg.validate()?;
+    let actor = afrl_policy::Actor::load(&a.policy)?;
+    if actor.num_obs() != afrl_sim::NUM_OBS || actor.num_actions() != afrl_sim::NUM_ACTIONS {
+        bail!(
+            "policy {} maps {} observations to {} actions; the G1 env needs {} -> {}",
+            a.policy.display(),
+            actor.num_obs(),
+            actor.num_actions(),
+            afrl_sim::NUM_OBS,
+            afrl_sim::NUM_ACTIONS
+        );
+    }
+    let report = evaluate(cfg, actor, a.robots, a.seconds, cmd, a.seed)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{} robots, {:.1} s at cmd ({}, {}, {}), dt {} x {}:\n  survival {:.1}% ({} falls)\n  mean dx {:.2} m, mean vx {:.3} m/s, tracking error {:.3} m/s",
+            report.robots,
+            report.seconds,
+            cmd[0],
+            cmd[1],
+            cmd[2],
+            report.sim_dt,
+            report.decimation,
+            100.0 * report.survival_rate,
+            report.falls,
+            report.mean_dx_m,
+            report.mean_vx_mps,
+            report.tracking_error_mps
+        );
+    }
+    Ok(())
+}
+
+/// Runs every robot for `seconds` with a fixed command; a robot is out from its first fall.
+pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usize, seconds: f64, cmd: [f64; 3], seed: u64) -> Result<PlayReport> {
+    let (sim_dt, decimation) = (cfg.sim.dt, cfg.sim.decimation);
+    let policy_dt = cfg.sim.policy_dt();
+    let mut env = afrl_sim::VecEnv::new(cfg, robots, seed)?;
+    env.set_fixed_command(Some(cmd));
+    let mut policy = afrl_policy::BatchPolicy::new(actor, robots);
+    let steps = (seconds / policy_dt).round() as usize;
+    let start: Vec<[f64; 3]> = (0..robots).map(|i| env.base_state(i).pos).collect();
+    let mut last_pos = start.clone();
+    let mut alive = vec![true; robots];
+    let mut alive_steps = vec![0usize; robots];
+    let (mut err_sum, mut yaw_err_sum, mut err_n) = (0.0, 0.0, 0usize);
+    let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
+    for _ in 0..steps {
+        policy.act(env.obs(), &mut actions)?;
+        // Positions before the step, so a robot that falls is measured up to its fall.
+        for i in 0..robots {
+            if alive[i] {
+                last_pos[i] = env.base_state(i).pos;
+            }
+        }
+        env.step(&actions)?;
+        policy.reset(env.dones());
+        for i in 0..robots {
+            if !alive[i] {
+                continue;
+            }
+            if env.fell()[i] || env.dones()[i] {
+                alive[i] = false;
+                continue;
+            }
+            alive_steps[i] += 1;
+            last_pos[i] = env.base_state(i).pos;
+            let b = env.base_state(i);
+            err_sum += ((cmd[0] - b.lin_vel[0]).powi(2) + (cmd[1] - b.lin_vel[1]).powi(2)).sqrt();
+            yaw_err_sum += (cmd[2] - b.ang_vel[2]).abs();
+            err_n += 1;
+        }
+    }
+    let falls = alive.iter().filter(|a| !**a).count();
+    let dx: Vec<f64> = (0..robots).map(|i| last_pos[i][0] - start[i][0]).collect();
+    let vx: Vec<f64> = (0..robots).map(|i| if alive_steps[i] > 0 { dx[i] / (alive_steps[i] as f64 * policy_dt) } else { 0.0 }).collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    Ok(PlayReport {
+        robots,
+        seconds: steps as f64 * policy_dt,
+        command: cmd,
+        sim_dt,
+        decimation,
+        survival_rate: (robots - falls) as f64 / robots as f64,
+        falls,
+        mean_dx_m: mean(&dx),
+        mean_vx_mps: mean(&vx),
+        tracking_error_mps: if err_n > 0 { err_sum / err_n as f64 } else { f64::NAN },
+        mean_abs_yaw_rate_error: if err_n > 0 { yaw_err_sum / err_n as f64 } else { f64::NAN },
+        fault_resets: env.fault_resets(),
+    })
+}
