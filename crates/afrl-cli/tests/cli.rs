@@ -1,0 +1,119 @@
+//! The `afrl` binary as users run it: real MuJoCo, real files, exit codes and messages.
+use std::path::PathBuf;
+use std::process::Command;
+
+fn afrl(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_afrl")).args(args).output().expect("run afrl");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("afrl-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// A G1-shaped LSTM actor whose output is always zero: the PD controller just holds the
+/// default pose, which cannot balance the robot.
+fn zero_policy() -> PathBuf {
+    let p = tmp("zero.safetensors");
+    let shapes: [(&str, Vec<usize>); 8] = [
+        ("memory.weight_ih_l0", vec![256, 47]),
+        ("memory.weight_hh_l0", vec![256, 64]),
+        ("memory.bias_ih_l0", vec![256]),
+        ("memory.bias_hh_l0", vec![256]),
+        ("actor.0.weight", vec![32, 64]),
+        ("actor.0.bias", vec![32]),
+        ("actor.2.weight", vec![12, 32]),
+        ("actor.2.bias", vec![12]),
+    ];
+    let data: Vec<(String, Vec<usize>, Vec<f32>)> =
+        shapes.iter().map(|(n, s)| (n.to_string(), s.clone(), vec![0.0; s.iter().product()])).collect();
+    let refs: Vec<(String, Vec<usize>, &[f32])> = data.iter().map(|(n, s, d)| (n.clone(), s.clone(), d.as_slice())).collect();
+    std::fs::write(&p, afrl_policy::write_f32_safetensors(&refs)).unwrap();
+    p
+}
+
+#[test]
+fn play_reports_json_and_a_non_balancing_policy_falls() {
+    let p = zero_policy();
+    let (code, out, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--cmd", "0.5,0,0", "--seconds", "3", "--robots", "4", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["robots"], 4);
+    assert!((v["seconds"].as_f64().unwrap() - 3.0).abs() < 1e-9);
+    assert_eq!(v["survival_rate"].as_f64().unwrap(), 0.0, "holding the default pose tips over: {v}");
+    for k in ["mean_dx_m", "mean_vx_mps", "tracking_error_mps"] {
+        assert!(v[k].as_f64().unwrap().is_finite(), "{k}: {v}");
+    }
+    // Deterministic: the same run gives the same numbers, also at the deploy timing.
+    let (_, out2, _) = afrl(&["play", "--policy", p.to_str().unwrap(), "--seconds", "3", "--robots", "4", "--json"]);
+    assert_eq!(out, out2);
+    let (code, out3, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--seconds", "1", "--robots", "2", "--sim-dt", "0.002", "--decimation", "10", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v3: serde_json::Value = serde_json::from_str(out3.trim()).unwrap();
+    assert_eq!(v3["sim_dt"], 0.002);
+    assert_eq!(v3["decimation"], 10);
+    let (code, text, _) = afrl(&["play", "--policy", p.to_str().unwrap(), "--seconds", "1", "--robots", "2"]);
+    assert_eq!(code, 0);
+    assert!(text.contains("survival"), "{text}");
+}
+
+#[test]
+fn bad_policy_files_are_named_errors_not_panics() {
+    let missing = tmp("nope.safetensors");
+    let (code, _, err) = afrl(&["play", "--policy", missing.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("nope.safetensors") && !err.contains("panicked"), "{err}");
+    let junk = tmp("junk.safetensors");
+    std::fs::write(&junk, b"\x08\x00\x00\x00\x00\x00\x00\x00{garbage").unwrap();
+    let (code, _, err) = afrl(&["play", "--policy", junk.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("not a valid safetensors") && !err.contains("panicked"), "{err}");
+    // Right format, wrong tensor names.
+    let wrong = tmp("wrong.safetensors");
+    let d = vec![0.0f32; 12];
+    std::fs::write(&wrong, afrl_policy::write_f32_safetensors(&[("policy.weight".to_string(), vec![12], &d[..])])).unwrap();
+    let (code, _, err) = afrl(&["play", "--policy", wrong.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("actor.0.weight"), "{err}");
+}
+
+#[test]
+fn config_errors_name_the_key() {
+    let p = zero_policy();
+    let unknown = tmp("unknown.toml");
+    std::fs::write(&unknown, "[env.rewards.scales]\ntracking_lin_vell = 1.0\n").unwrap();
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", unknown.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("tracking_lin_vell") && err.contains("unknown.toml"), "{err}");
+    let range = tmp("range.toml");
+    std::fs::write(&range, "[env.domain_rand]\nfriction_range = [1.25, 0.1]\n").unwrap();
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", range.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("domain_rand.friction_range"), "{err}");
+    let (code, _, err) = afrl(&["bench", "env", "--robots", "2", "--steps", "1", "--decimation", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("sim.decimation"), "{err}");
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--cmd", "0.5,zero,0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("zero"), "{err}");
+    // The shipped config files parse and validate.
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    for f in std::fs::read_dir(root).unwrap() {
+        let f = f.unwrap().path();
+        let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", f.to_str().unwrap(), "--seconds", "0.1", "--robots", "1"]);
+        assert_eq!(code, 0, "{}: {err}", f.display());
+    }
+}
+
+#[test]
+fn bench_env_reports_both_throughputs() {
+    let (code, out, err) = afrl(&["bench", "env", "--robots", "8", "--steps", "5", "--threads", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for k in ["env_transitions_per_s", "raw_physics_transitions_per_s", "ratio"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}: {v}");
+    }
+    assert_eq!(v["threads"], 1);
+}
