@@ -24,6 +24,9 @@ pub struct BenchEnvArgs {
     config: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also time the bare loop on MuJoCo's batch API (mjb_apply).
+    #[arg(long)]
+    batch_api: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -39,7 +42,7 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         cfg.sim.decimation = d;
     }
     cfg.validate()?;
-    let r = afrl_sim::bench::bench_env(cfg, a.robots, a.steps, a.seed)?;
+    let r = afrl_sim::bench::bench_env(cfg, a.robots, a.steps, a.seed, a.batch_api)?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {
@@ -47,6 +50,9 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
             "{} robots, {} threads, dt {} x {}: env {:.0} transitions/s, bare MuJoCo {:.0} transitions/s ({:.0} physics steps/s), ratio {:.3}",
             r.robots, r.threads, r.sim_dt, r.decimation, r.env_transitions_per_s, r.raw_physics_transitions_per_s, r.raw_physics_steps_per_s, r.ratio
         );
+        if let Some(b) = r.mjb_apply_transitions_per_s {
+            println!("bare loop on MuJoCo's batch API (mjb_apply): {b:.0} transitions/s");
+        }
     }
     Ok(())
 }

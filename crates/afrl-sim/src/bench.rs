@@ -19,6 +19,8 @@ pub struct EnvBench {
     pub raw_physics_transitions_per_s: f64,
     pub raw_physics_steps_per_s: f64,
     pub ratio: f64,
+    /// The same bare loop run by MuJoCo's batch API (`mjb_apply` on persistent data), if asked.
+    pub mjb_apply_transitions_per_s: Option<f64>,
     pub env_resets: usize,
     pub raw_resets: usize,
 }
@@ -29,7 +31,7 @@ pub struct EnvBench {
 /// writes the same PD-hold torques and resets a robot whose pelvis drops below 0.5 m, so that both
 /// simulate the same kind of states (standing, tipping, contacts); everything else the env does
 /// (observations, rewards, commands, noise, randomization, contact bookkeeping) is its overhead.
-pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<EnvBench, EnvError> {
+pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_batch_api: bool) -> Result<EnvBench, EnvError> {
     let decimation = cfg.sim.decimation;
     let mut env = VecEnv::new(cfg.clone(), robots, seed)?;
     let actions = vec![0.0f32; robots * NUM_ACTIONS];
@@ -89,6 +91,45 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Resu
     let raw_s = t1.elapsed().as_secs_f64();
 
     let transitions = (robots * steps) as f64;
+    let mjb_apply_transitions_per_s = if with_batch_api {
+        let mut batch = crate::mjbatch::Batch::new(model.ffi(), robots, pool.current_num_threads()).map_err(|e| EnvError::Threads(threads, e))?;
+        let kp = cfg.control.kp;
+        let kd = cfg.control.kd;
+        let spawn = cfg.init.spawn_height;
+        let qadr = layout.qadr;
+        let vadr = layout.vadr;
+        let f = move |m: *const mujoco_rs::mujoco_c::mjModel, d: *mut mujoco_rs::mujoco_c::mjData| unsafe {
+            let (mm, dd) = (&*m, &mut *d);
+            let qpos = std::slice::from_raw_parts_mut(dd.qpos, mm.nq as usize);
+            if qpos[2] < 0.5 || dd.time == 0.0 {
+                mujoco_rs::mujoco_c::mj_resetData(m, d);
+                let qpos = std::slice::from_raw_parts_mut(dd.qpos, mm.nq as usize);
+                qpos[2] = spawn;
+                for i in 0..NUM_DOF {
+                    qpos[qadr[i]] = DEFAULT_POSE[i];
+                }
+            }
+            for _ in 0..decimation {
+                let qpos = std::slice::from_raw_parts(dd.qpos, mm.nq as usize);
+                let qvel = std::slice::from_raw_parts(dd.qvel, mm.nv as usize);
+                let ctrl = std::slice::from_raw_parts_mut(dd.ctrl, mm.nu as usize);
+                for i in 0..NUM_DOF {
+                    ctrl[i] = (kp[i] * (DEFAULT_POSE[i] - qpos[qadr[i]]) - kd[i] * qvel[vadr[i]]).clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i]);
+                }
+                mujoco_rs::mujoco_c::mj_step(m, d);
+            }
+        };
+        for _ in 0..10 {
+            batch.apply(&f);
+        }
+        let t2 = Instant::now();
+        for _ in 0..steps {
+            batch.apply(&f);
+        }
+        Some(transitions / t2.elapsed().as_secs_f64())
+    } else {
+        None
+    };
     let env_tps = transitions / env_s;
     let raw_tps = transitions / raw_s;
     Ok(EnvBench {
@@ -101,6 +142,7 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Resu
         raw_physics_transitions_per_s: raw_tps,
         raw_physics_steps_per_s: raw_tps * decimation as f64,
         ratio: env_tps / raw_tps,
+        mjb_apply_transitions_per_s,
         env_resets,
         raw_resets,
     })

@@ -6,6 +6,7 @@ pub mod config;
 pub mod env;
 pub mod math;
 pub mod mj;
+pub mod mjbatch;
 pub mod model;
 pub mod rewards;
 pub mod robot;
