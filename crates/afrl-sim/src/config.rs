@@ -18,6 +18,8 @@ pub struct EnvConfig {
     pub termination: TerminationConfig,
     pub evaluation: EvaluationCriterion,
     pub rewards: RewardConfig,
+    pub terrain: TerrainSetup,
+    pub height_scan: HeightScanConfig,
     /// Worker threads for stepping robots; 0 = one per logical CPU.
     pub threads: usize,
 }
@@ -35,6 +37,8 @@ impl Default for EnvConfig {
             termination: TerminationConfig::default(),
             evaluation: EvaluationCriterion::default(),
             rewards: RewardConfig::default(),
+            terrain: TerrainSetup::default(),
+            height_scan: HeightScanConfig::default(),
             threads: 0,
         }
     }
@@ -373,6 +377,93 @@ impl Default for RewardConfig {
     }
 }
 
+/// How robots move between difficulty rows of a terrain grid.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CurriculumMode {
+    /// Each robot stays on a random row.
+    None,
+    /// legged_gym's rule at every reset: up a row after walking more than half a tile, down after
+    /// covering less than half the commanded distance; past the last row, a random row.
+    Game,
+    /// Every robot on the row set by the trainer's progress (the paper's linear baseline).
+    Linear,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerrainSetup {
+    /// Terrain spec: `plane`, `flat`, `stairs:0.15`, `slope:0.3`, ..., or `grid`.
+    pub spec: String,
+    pub generator: afrl_terrain::TerrainConfig,
+    /// Side of the heightfield window each robot carries (m).
+    pub window_size: f64,
+    pub curriculum: CurriculumMode,
+    /// Robots start on rows 0..=max_init_level (game curriculum).
+    pub max_init_level: usize,
+    /// Random offset of the spawn point around the tile's spawn point, per axis (m).
+    pub spawn_xy_noise: f64,
+}
+
+impl Default for TerrainSetup {
+    fn default() -> Self {
+        Self {
+            spec: "plane".into(),
+            generator: afrl_terrain::TerrainConfig::default(),
+            window_size: 12.0,
+            curriculum: CurriculumMode::Game,
+            max_init_level: 5,
+            spawn_xy_noise: 1.0,
+        }
+    }
+}
+
+impl TerrainSetup {
+    pub fn parsed_spec(&self) -> Result<afrl_terrain::TerrainSpec, ConfigError> {
+        self.spec.parse().map_err(|e: afrl_terrain::SpecError| bad("terrain.spec", &self.spec, &e.to_string()))
+    }
+}
+
+/// Terrain heights around the base (legged_gym's measured_heights), rotated by yaw, observed as
+/// clip(z_base - offset - h, -1, 1) * scale; appended to the actor and/or critic observation.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeightScanConfig {
+    pub actor: bool,
+    pub critic: bool,
+    pub x: [f64; 2],
+    pub y: [f64; 2],
+    pub points_x: usize,
+    pub points_y: usize,
+    pub offset: f64,
+    pub scale: f64,
+    /// Uniform noise on the actor's scan (m, before scaling), training only.
+    pub noise: f64,
+}
+
+impl Default for HeightScanConfig {
+    fn default() -> Self {
+        Self { actor: false, critic: false, x: [-0.8, 0.8], y: [-0.5, 0.5], points_x: 17, points_y: 11, offset: 0.5, scale: 5.0, noise: 0.1 }
+    }
+}
+
+impl HeightScanConfig {
+    pub fn num_points(&self) -> usize {
+        self.points_x * self.points_y
+    }
+    /// Scan points in the yaw frame of the base, x-major like legged_gym.
+    pub fn points(&self) -> Vec<[f64; 2]> {
+        let lin = |r: [f64; 2], n: usize, k: usize| if n > 1 { r[0] + (r[1] - r[0]) * k as f64 / (n - 1) as f64 } else { (r[0] + r[1]) / 2.0 };
+        let mut p = Vec::with_capacity(self.num_points());
+        for i in 0..self.points_x {
+            for j in 0..self.points_y {
+                p.push([lin(self.x, self.points_x, i), lin(self.y, self.points_y, j)]);
+            }
+        }
+        p
+    }
+}
+
 /// A configuration value outside its allowed range.
 #[derive(Debug, thiserror::Error)]
 #[error("invalid config value `{key}` = {value}: {reason}")]
@@ -460,6 +551,22 @@ impl EnvConfig {
         positive("termination.max_roll", t.max_roll)?;
         non_negative("evaluation.min_base_height", self.evaluation.min_base_height)?;
         positive("evaluation.max_tilt", self.evaluation.max_tilt)?;
+        let ts = &self.terrain;
+        ts.parsed_spec()?;
+        ts.generator.validate().map_err(|e| bad(&format!("terrain.generator.{}", e.key.trim_start_matches("terrain.")), &e.value, &e.reason))?;
+        positive("terrain.window_size", ts.window_size)?;
+        if ts.window_size < 8.0 {
+            return Err(bad("terrain.window_size", ts.window_size, "must be at least 8 m (the robot and its height scan must stay inside)"));
+        }
+        non_negative("terrain.spawn_xy_noise", ts.spawn_xy_noise)?;
+        let hs = &self.height_scan;
+        range_ok("height_scan.x", hs.x)?;
+        range_ok("height_scan.y", hs.y)?;
+        if hs.points_x == 0 || hs.points_y == 0 || hs.num_points() > 10_000 {
+            return Err(bad("height_scan.points_x", hs.points_x, "points_x and points_y must be >= 1 with at most 10000 points"));
+        }
+        positive("height_scan.scale", hs.scale)?;
+        non_negative("height_scan.noise", hs.noise)?;
         let r = &self.rewards;
         for t in ALL_TERMS {
             let v = r.scales.get(t);

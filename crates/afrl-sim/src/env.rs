@@ -1,9 +1,10 @@
 //! N G1 robots stepped in parallel (rayon over per-robot MuJoCo data), with legged_gym's
 //! observation, reward, command, termination and randomization conventions.
 
-use crate::config::{ConfigError, EnvConfig};
+use crate::config::{ConfigError, CurriculumMode, EnvConfig};
+use crate::ground::Ground;
 use crate::mj;
-use crate::model::{g1_mjcf, ModelOptions};
+use crate::model::{g1_mjcf_with_ground, ModelOptions};
 use crate::rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
 use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, StepContext, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
 use mujoco_rs::prelude::MjModel;
@@ -25,11 +26,18 @@ pub enum EnvError {
     Threads(usize, String),
     #[error("need at least one robot")]
     NoRobots,
+    #[error(transparent)]
+    Terrain(#[from] afrl_terrain::TerrainConfigError),
 }
 
 pub struct VecEnv {
     cfg: EnvConfig,
     layout: Layout,
+    ground: Ground,
+    scan_points: Vec<[f64; 2]>,
+    num_obs: usize,
+    num_critic_obs: usize,
+    linear_level: usize,
     robots: Vec<Robot>,
     obs: Vec<f32>,
     critic_obs: Vec<f32>,
@@ -46,10 +54,25 @@ pub struct VecEnv {
     pool: rayon::ThreadPool,
 }
 
+/// The ground a configuration asks for (plane, or a generated terrain).
+pub fn build_ground(cfg: &EnvConfig) -> Result<Ground, EnvError> {
+    let spec = cfg.terrain.parsed_spec()?;
+    Ok(match afrl_terrain::Terrain::from_spec(&spec, &cfg.terrain.generator)? {
+        None => Ground::plane(),
+        Some(t) => Ground::new(t, cfg.terrain.window_size),
+    })
+}
+
+/// Compiles the G1 model on the given ground.
+pub fn build_model_on(cfg: &EnvConfig, ground: &Ground) -> Result<MjModel, EnvError> {
+    let (assets, geom) = ground.mjcf(cfg.sim.ground_friction);
+    let xml = g1_mjcf_with_ground(&ModelOptions { timestep: cfg.sim.dt, floor_friction: cfg.sim.ground_friction }, &assets, &geom);
+    Ok(mj::compile(&xml)?)
+}
+
 /// Compiles the G1 model for a configuration.
 pub fn build_model(cfg: &EnvConfig) -> Result<MjModel, EnvError> {
-    let xml = g1_mjcf(&ModelOptions { timestep: cfg.sim.dt, floor_friction: cfg.sim.ground_friction });
-    Ok(mj::compile(&xml)?)
+    build_model_on(cfg, &build_ground(cfg)?)
 }
 
 pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, EnvError> {
@@ -62,23 +85,61 @@ impl VecEnv {
         if num_robots == 0 {
             return Err(EnvError::NoRobots);
         }
-        let model = build_model(&cfg)?;
+        let ground = build_ground(&cfg)?;
+        let model = build_model_on(&cfg, &ground)?;
         let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
         let pool = thread_pool(cfg.threads)?;
-        let robots: Vec<Robot> = pool.install(|| {
-            (0..num_robots).into_par_iter().map(|i| Robot::new(i, model.clone(), &cfg, &layout, seed)).collect()
-        });
+        let scan_points = cfg.height_scan.points();
+        let scan = cfg.height_scan.num_points();
+        let num_obs = NUM_OBS + if cfg.height_scan.actor { scan } else { 0 };
+        let num_critic_obs = NUM_CRITIC_OBS + if cfg.height_scan.critic { scan } else { 0 };
+        // Rows and columns of each robot on a terrain grid: columns in contiguous blocks of
+        // robots (as legged_gym), rows drawn from the robot's own RNG stream.
+        let (rows, cols) = ground.terrain.as_ref().map_or((1, 1), |t| (t.rows, t.cols));
+        let max_init = match cfg.terrain.curriculum {
+            CurriculumMode::Game => cfg.terrain.max_init_level.min(rows - 1),
+            CurriculumMode::None => rows - 1,
+            CurriculumMode::Linear => 0,
+        };
+        let robots: Vec<Robot> = {
+            let ctx = StepContext {
+                cfg: &cfg,
+                layout: &layout,
+                ground: &ground,
+                linear_level: 0,
+                scan_points: &scan_points,
+                scales: &[0.0; NUM_TERMS],
+                multiplied: &[false; NUM_TERMS],
+                push_now: false,
+                fixed_command: None,
+            };
+            pool.install(|| {
+                (0..num_robots)
+                    .into_par_iter()
+                    .map(|i| {
+                        let col = i * cols / num_robots;
+                        let level = (seed.wrapping_mul(6364136223846793005).wrapping_add(i as u64 * 1442695040888963407) >> 33) as usize % (max_init + 1);
+                        Robot::new(i, model.clone(), &ctx, seed, level, col)
+                    })
+                    .collect()
+            })
+        };
         let mut multiplied = [false; NUM_TERMS];
         for t in &cfg.rewards.multiplied_terms {
             multiplied[t.index()] = true;
         }
         let mut env = Self {
+            ground,
+            scan_points,
+            num_obs,
+            num_critic_obs,
+            linear_level: 0,
             scales: cfg.rewards.scales.to_array(),
             multiplied,
             layout,
             robots,
-            obs: vec![0.0; num_robots * NUM_OBS],
-            critic_obs: vec![0.0; num_robots * NUM_CRITIC_OBS],
+            obs: vec![0.0; num_robots * num_obs],
+            critic_obs: vec![0.0; num_robots * num_critic_obs],
             rewards: vec![0.0; num_robots],
             dones: vec![false; num_robots],
             time_outs: vec![false; num_robots],
@@ -95,10 +156,21 @@ impl VecEnv {
     }
 
     fn write_all_obs(&mut self) {
-        let (cfg, layout) = (&self.cfg, &self.layout);
-        for ((r, o), c) in self.robots.iter_mut().zip(self.obs.chunks_mut(NUM_OBS)).zip(self.critic_obs.chunks_mut(NUM_CRITIC_OBS)) {
+        let (no, nc) = (self.num_obs, self.num_critic_obs);
+        let ctx = StepContext {
+            cfg: &self.cfg,
+            layout: &self.layout,
+            ground: &self.ground,
+            linear_level: self.linear_level,
+            scan_points: &self.scan_points,
+            scales: &self.scales,
+            multiplied: &self.multiplied,
+            push_now: false,
+            fixed_command: self.fixed_command,
+        };
+        for ((r, o), c) in self.robots.iter_mut().zip(self.obs.chunks_mut(no)).zip(self.critic_obs.chunks_mut(nc)) {
             let b = r.base_state();
-            r.write_obs(cfg, layout, &b, o, c);
+            r.write_obs(&ctx, &b, o, c);
         }
     }
 
@@ -114,9 +186,42 @@ impl VecEnv {
 
     /// Every robot starts a new episode.
     pub fn reset_all(&mut self) {
-        let (cfg, layout, fixed) = (&self.cfg, &self.layout, self.fixed_command);
-        self.pool.install(|| self.robots.par_iter_mut().for_each(|r| r.reset(cfg, layout, fixed)));
+        let ctx = StepContext {
+            cfg: &self.cfg,
+            layout: &self.layout,
+            ground: &self.ground,
+            linear_level: self.linear_level,
+            scan_points: &self.scan_points,
+            scales: &self.scales,
+            multiplied: &self.multiplied,
+            push_now: false,
+            fixed_command: self.fixed_command,
+        };
+        let robots = &mut self.robots;
+        self.pool.install(|| robots.par_iter_mut().for_each(|r| r.reset(&ctx)));
         self.write_all_obs();
+    }
+
+    /// Linear curriculum: the grid row every robot gets at its next reset.
+    pub fn set_linear_level(&mut self, level: usize) {
+        self.linear_level = level;
+    }
+
+    /// Terrain rows of all robots (difficulty levels).
+    pub fn terrain_levels(&self) -> Vec<usize> {
+        self.robots.iter().map(|r| r.level).collect()
+    }
+
+    pub fn ground(&self) -> &Ground {
+        &self.ground
+    }
+
+    /// Actor observation size (47, plus the height scan when enabled for the actor).
+    pub fn num_obs(&self) -> usize {
+        self.num_obs
+    }
+    pub fn num_critic_obs(&self) -> usize {
+        self.num_critic_obs
     }
 
     /// Commands every robot with (vx, vy, yaw rate) from now on, instead of sampled commands.
@@ -166,20 +271,24 @@ impl VecEnv {
         let ctx = StepContext {
             cfg: &self.cfg,
             layout: &self.layout,
+            ground: &self.ground,
+            linear_level: self.linear_level,
+            scan_points: &self.scan_points,
             scales: &self.scales,
             multiplied: &self.multiplied,
             push_now: dr.push_robots && self.common_step % push_every == 0,
             fixed_command: self.fixed_command,
         };
         let robots = &mut self.robots;
+        let (no, nc) = (self.num_obs, self.num_critic_obs);
         let (obs, cobs) = (&mut self.obs, &mut self.critic_obs);
         self.pool.install(|| {
             robots
                 .par_iter_mut()
                 .zip(actions.par_chunks(NUM_ACTIONS))
-                .zip(obs.par_chunks_mut(NUM_OBS))
-                .zip(cobs.par_chunks_mut(NUM_CRITIC_OBS))
-                .for_each(|(((r, a), o), c)| r.step(&ctx, a, 0.0, o, c));
+                .zip(obs.par_chunks_mut(no))
+                .zip(cobs.par_chunks_mut(nc))
+                .for_each(|(((r, a), o), c)| r.step(&ctx, a, o, c));
         });
         self.finished.clear();
         for (i, r) in self.robots.iter_mut().enumerate() {
@@ -198,11 +307,11 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Actor observations, 47 per robot.
+    /// Actor observations, `num_obs()` per robot.
     pub fn obs(&self) -> &[f32] {
         &self.obs
     }
-    /// Critic observations, 50 per robot.
+    /// Critic observations, `num_critic_obs()` per robot.
     pub fn critic_obs(&self) -> &[f32] {
         &self.critic_obs
     }
@@ -268,6 +377,25 @@ impl VecEnv {
         let mut w = mj::view_mut(&mut self.robots[robot].data);
         w.qvel()[0..3].copy_from_slice(&lin);
         w.qvel()[3..6].copy_from_slice(&ang);
+    }
+
+    /// Moves a robot's base (tests and scripted scenarios); joints keep their angles.
+    pub fn set_base_position(&mut self, robot: usize, pos: [f64; 3]) {
+        let d = &mut self.robots[robot].data;
+        mj::view_mut(d).qpos()[0..3].copy_from_slice(&pos);
+        mj::forward(d);
+    }
+
+    /// Terrain row, spawn origin and heightfield window centre (world x, y) of a robot.
+    pub fn robot_origin(&self, robot: usize) -> [f64; 3] {
+        self.robots[robot].origin
+    }
+
+    /// Distance from (x, y) straight down to the ground as robot `robot`'s MuJoCo model sees it,
+    /// by ray casting (tests compare it with the terrain's own heights).
+    pub fn raycast_ground(&self, robot: usize, x: f64, y: f64) -> f64 {
+        let top = 50.0;
+        top - mj::ray_to_world(&self.robots[robot].data, [x, y, top], [0.0, 0.0, -1.0])
     }
 
     /// Makes a robot's state non-finite, as a diverging simulation would; the next step must

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod config;
 pub mod env;
+pub mod ground;
 pub mod math;
 pub mod mj;
 pub mod mjbatch;

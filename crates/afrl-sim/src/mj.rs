@@ -74,6 +74,33 @@ pub fn geom_friction_mut(m: &mut MjModel) -> &mut [f64] {
     unsafe { std::slice::from_raw_parts_mut(m.geom_friction, (m.ngeom * 3) as usize) }
 }
 
+pub fn geom_pos_mut(m: &mut MjModel) -> &mut [f64] {
+    let m = unsafe { m.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(m.geom_pos, (m.ngeom * 3) as usize) }
+}
+
+/// World positions of all geoms in a data (for moving world-body geoms between resets).
+pub fn geom_xpos_mut(d: &mut Data) -> &mut [f64] {
+    let n = d.model().ffi().ngeom as usize;
+    let dd = unsafe { d.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(dd.geom_xpos, 3 * n) }
+}
+
+/// All heightfield samples of the model (every hfield, concatenated), MuJoCo's f32 layout.
+pub fn hfield_data_mut(m: &mut MjModel) -> &mut [f32] {
+    let m = unsafe { m.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(m.hfield_data, m.nhfielddata as usize) }
+}
+
+/// Distance along a ray from `pnt` in direction `vec` to the first world (static) geom, or -1.
+pub fn ray_to_world(d: &Data, pnt: [f64; 3], vec: [f64; 3]) -> f64 {
+    let mut geomid = -1;
+    let group: [u8; 6] = [1, 1, 1, 1, 1, 1];
+    unsafe {
+        ffi::mj_ray(d.model().ffi(), d.ffi(), &pnt, &vec, group.as_ptr(), true, 1, &mut geomid, std::ptr::null_mut())
+    }
+}
+
 pub fn body_mass_mut(m: &mut MjModel) -> &mut [f64] {
     let m = unsafe { m.ffi_mut() };
     unsafe { std::slice::from_raw_parts_mut(m.body_mass, m.nbody as usize) }

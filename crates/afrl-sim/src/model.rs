@@ -193,19 +193,14 @@ fn leg(side: &Side) -> String {
 
 /// The MJCF text of the G1 on a flat floor.
 pub fn g1_mjcf(opts: &ModelOptions) -> String {
-    g1_mjcf_with_ground(opts, &flat_floor(opts.floor_friction))
-}
-
-fn flat_floor(friction: f64) -> String {
-    format!(
-        r#"<geom name="floor" type="plane" size="0 0 0.05" friction="{friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#
-    )
+    let (assets, ground) = crate::ground::Ground::plane().mjcf(opts.floor_friction);
+    g1_mjcf_with_ground(opts, &assets, &ground)
 }
 
 /// The MJCF text of the G1 with the given world geometry (floor, heightfield, ...) in place of the
 /// flat plane. World geoms must use contype 1 / conaffinity 2 to collide with the robot, and
 /// priority 0 so that the robot's (randomized) friction governs the contact.
-pub fn g1_mjcf_with_ground(opts: &ModelOptions, ground: &str) -> String {
+pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> String {
     let actuators: String = JOINT_NAMES
         .iter()
         .zip(EFFORT_LIMIT)
@@ -217,6 +212,9 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, ground: &str) -> String {
   <compiler angle="radian"/>
   <option timestep="{ts}"/>
   <size memory="256K"/>
+  <asset>
+    {assets}
+  </asset>
   <default>
     <joint damping="0.001" armature="0.01" frictionloss="0.1"/>
     <!-- Robot geoms collide only with the world (contype 2 & world conaffinity 2), never with each

@@ -1,7 +1,8 @@
 //! One simulated G1: its MuJoCo model and data, and the per-robot state the task needs between
 //! policy steps (commands, previous action, gait clock, air time, episode sums, RNG).
 
-use crate::config::{EnvConfig, TerminationRule};
+use crate::config::{CurriculumMode, EnvConfig, TerminationRule};
+use crate::ground::{Ground, Window};
 use crate::math::{self, Quat};
 use crate::mj::{self, Data};
 use crate::model::{DEFAULT_POSE, NUM_DOF};
@@ -32,6 +33,8 @@ pub struct Layout {
     pub geom_body: Vec<usize>,
     pub nbody: usize,
     pub soft_limits: [[f64; 2]; NUM_DOF],
+    /// The heightfield geom, when the ground is a terrain.
+    pub terrain_geom: Option<usize>,
 }
 
 impl Layout {
@@ -64,6 +67,7 @@ impl Layout {
             geom_body: mv.geom_bodyid().iter().map(|&b| b as usize).collect(),
             nbody: mv.body_mass().len(),
             soft_limits,
+            terrain_geom: mj::name2id(m, mj::OBJ_GEOM, "terrain").ok(),
         })
     }
 }
@@ -72,6 +76,11 @@ impl Layout {
 pub struct StepContext<'a> {
     pub cfg: &'a EnvConfig,
     pub layout: &'a Layout,
+    pub ground: &'a Ground,
+    /// Row every robot uses under the linear curriculum.
+    pub linear_level: usize,
+    /// Height-scan points in the base's yaw frame.
+    pub scan_points: &'a [[f64; 2]],
     /// Current reward scales (may be changed at run time, e.g. by the terrain controller).
     pub scales: &'a [f64; NUM_TERMS],
     /// Terms that the penalty multiplier scales.
@@ -141,10 +150,17 @@ pub struct Robot {
     pub outcome: StepOutcome,
     pub finished: Option<EpisodeRecord>,
     body_force: Vec<[f64; 3]>,
+    /// Spawn point of the current episode (world; z is the ground height there).
+    pub origin: [f64; 3],
+    /// Terrain grid row (difficulty) and column (kind) of this robot.
+    pub level: usize,
+    pub col: usize,
+    window: Window,
 }
 
 impl Robot {
-    pub fn new(index: usize, model: MjModel, cfg: &EnvConfig, layout: &Layout, seed: u64) -> Self {
+    pub fn new(index: usize, model: MjModel, ctx: &StepContext, seed: u64, level: usize, col: usize) -> Self {
+        let (cfg, layout) = (ctx.cfg, ctx.layout);
         // One PCG stream per robot: results do not depend on how robots are spread over threads.
         let mut rng = Pcg64::new(0xcafe_f00d_d15e_a5e5_u128 ^ ((seed as u128) << 64), index as u128);
         let mut model = model;
@@ -188,13 +204,59 @@ impl Robot {
             outcome: StepOutcome::default(),
             finished: None,
             body_force: vec![[0.0; 3]; layout.nbody],
+            origin: [0.0; 3],
+            level,
+            col,
+            window: Window::default(),
         };
-        r.reset(cfg, layout, None);
+        r.reset(ctx);
         r
     }
 
+    /// legged_gym's terrain curriculum, applied when an episode ends.
+    fn update_level(&mut self, ctx: &StepContext) {
+        let Some(t) = &ctx.ground.terrain else { return };
+        let rows = t.rows;
+        match ctx.cfg.terrain.curriculum {
+            CurriculumMode::None => {}
+            CurriculumMode::Linear => self.level = ctx.linear_level.min(rows - 1),
+            CurriculumMode::Game => {
+                let b = self.base_state();
+                let dist = ((b.pos[0] - self.origin[0]).powi(2) + (b.pos[1] - self.origin[1]).powi(2)).sqrt();
+                let tile = ctx.cfg.terrain.generator.tile_size;
+                let cmd = (self.command[0].powi(2) + self.command[1].powi(2)).sqrt();
+                if dist > tile / 2.0 {
+                    self.level += 1;
+                } else if dist < cmd * ctx.cfg.episode_length_s * 0.5 {
+                    self.level = self.level.saturating_sub(1);
+                }
+                if self.level >= rows {
+                    self.level = self.rng.random_range(0..rows);
+                }
+            }
+        }
+    }
+
     /// New episode: randomized initial state and a new command.
-    pub fn reset(&mut self, cfg: &EnvConfig, layout: &Layout, fixed_command: Option<[f64; 3]>) {
+    pub fn reset(&mut self, ctx: &StepContext) {
+        let (cfg, layout, fixed_command) = (ctx.cfg, ctx.layout, ctx.fixed_command);
+        self.origin = match &ctx.ground.terrain {
+            None => [0.0; 3],
+            Some(t) => {
+                let tile = t.tile(self.level.min(t.rows - 1), self.col.min(t.cols - 1));
+                let nz = cfg.terrain.spawn_xy_noise;
+                let (dx, dy) = if nz > 0.0 { (self.rng.random_range(-nz..=nz), self.rng.random_range(-nz..=nz)) } else { (0.0, 0.0) };
+                let (x, y) = (tile.spawn[0] + dx, tile.spawn[1] + dy);
+                // Spawn above the highest ground within 0.5 m, so no foot starts inside a step.
+                let ground = [-0.5, 0.0, 0.5].iter().flat_map(|&ox| [-0.5, 0.0, 0.5].map(|oy| ctx.ground.height(x + ox, y + oy))).fold(f64::MIN, f64::max);
+                [x, y, ground]
+            }
+        };
+        if let Some(g) = layout.terrain_geom {
+            self.window = ctx.ground.window_for(self.origin[0], self.origin[1]);
+            ctx.ground.write_window(&mut self.data, g, self.window);
+        }
+        // After the window moved: resetting computes the frames of the world geoms.
         mj::reset(&mut self.data);
         let init = &cfg.init;
         let mut q = [0.0; NUM_DOF];
@@ -211,7 +273,7 @@ impl Robot {
         {
             let mut w = mj::view_mut(&mut self.data);
             let qpos = w.qpos();
-            qpos[0..7].copy_from_slice(&[0.0, 0.0, init.spawn_height, 1.0, 0.0, 0.0, 0.0]);
+            qpos[0..7].copy_from_slice(&[self.origin[0], self.origin[1], self.origin[2] + init.spawn_height, 1.0, 0.0, 0.0, 0.0]);
             for i in 0..NUM_DOF {
                 qpos[layout.qadr[i]] = q[i];
             }
@@ -330,7 +392,7 @@ impl Robot {
     }
 
     /// One policy step; writes the next observations into `obs` and `critic_obs`.
-    pub fn step(&mut self, ctx: &StepContext, action: &[f32], ground_height: f64, obs: &mut [f32], critic_obs: &mut [f32]) {
+    pub fn step(&mut self, ctx: &StepContext, action: &[f32], obs: &mut [f32], critic_obs: &mut [f32]) {
         let cfg = ctx.cfg;
         let layout = ctx.layout;
         self.finished = None;
@@ -370,7 +432,8 @@ impl Robot {
         self.foot_force = foot_force;
         let foot_vel = layout.feet.map(|b| mj::body_linear_velocity(&self.data, b));
         let xpos = mj::view(&self.data).xpos();
-        let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ground_height);
+        let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ctx.ground.height(xpos[3 * b], xpos[3 * b + 1]));
+        let ground_height = ctx.ground.height(base.pos[0], base.pos[1]);
         let phase = self.phase(cfg);
         let stance = phase.map(|p| p < cfg.rewards.stance_fraction);
         let contact_z = foot_force.map(|f| f[2] > 1.0);
@@ -428,7 +491,9 @@ impl Robot {
             TerminationRule::Evaluation => fell,
         };
         let max_steps = (cfg.episode_length_s / policy_dt).round() as u32;
-        let time_out = !terminated && self.episode_step >= max_steps;
+        // Walking off the terrain ends the episode like a time-out: not a failure, bootstrapped.
+        let off_terrain = !ctx.ground.inside(base.pos[0], base.pos[1], 1.0);
+        let time_out = !terminated && (self.episode_step >= max_steps || off_terrain);
         self.last_actions = self.actions;
         self.last_dof_vel = dof_vel;
         self.outcome = StepOutcome { reward: total as f32, done: terminated || time_out, time_out, fell, fault: false };
@@ -441,11 +506,18 @@ impl Robot {
                 time_out,
                 fell: self.episode_fell,
             });
-            self.reset(cfg, layout, ctx.fixed_command);
+            self.update_level(ctx);
+            self.reset(ctx);
             let base = self.base_state();
-            self.write_obs(cfg, layout, &base, obs, critic_obs);
+            self.write_obs(ctx, &base, obs, critic_obs);
         } else {
-            self.write_obs(cfg, layout, &base, obs, critic_obs);
+            if let Some(g) = layout.terrain_geom {
+                if ctx.ground.needs_recentre(self.window, base.pos[0], base.pos[1], 3.0) {
+                    self.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
+                    ctx.ground.write_window(&mut self.data, g, self.window);
+                }
+            }
+            self.write_obs(ctx, &base, obs, critic_obs);
         }
         if !obs.iter().chain(critic_obs.iter()).all(|x| x.is_finite()) {
             self.fault_reset(ctx, obs, critic_obs);
@@ -453,9 +525,9 @@ impl Robot {
     }
 
     fn fault_reset(&mut self, ctx: &StepContext, obs: &mut [f32], critic_obs: &mut [f32]) {
-        self.reset(ctx.cfg, ctx.layout, ctx.fixed_command);
+        self.reset(ctx);
         let base = self.base_state();
-        self.write_obs(ctx.cfg, ctx.layout, &base, obs, critic_obs);
+        self.write_obs(ctx, &base, obs, critic_obs);
         self.outcome = StepOutcome { reward: 0.0, done: true, time_out: false, fell: false, fault: true };
     }
 
@@ -467,7 +539,8 @@ impl Robot {
     }
 
     /// The observation layout of unitree_rl_gym's G1 (facts sheet), noise on the actor part only.
-    pub fn write_obs(&mut self, cfg: &EnvConfig, layout: &Layout, base: &BaseState, obs: &mut [f32], critic_obs: &mut [f32]) {
+    pub fn write_obs(&mut self, ctx: &StepContext, base: &BaseState, obs: &mut [f32], critic_obs: &mut [f32]) {
+        let (cfg, layout) = (ctx.cfg, ctx.layout);
         let dof_pos = self.dof_pos(layout);
         let dof_vel = self.dof_vel(layout);
         let phase = self.phase(cfg)[0];
@@ -513,6 +586,24 @@ impl Robot {
             };
             let noisy = if amp > 0.0 { clean[k] + amp * (2.0 * self.rng.random::<f64>() - 1.0) } else { clean[k] };
             obs[k] = noisy.clamp(-clip, clip) as f32;
+        }
+        let hs = &cfg.height_scan;
+        if hs.actor || hs.critic {
+            let yaw = math::heading(base.quat);
+            let (c, s) = (yaw.cos(), yaw.sin());
+            let scan_noise = if n.enabled { n.level * hs.noise } else { 0.0 };
+            for (k, p) in ctx.scan_points.iter().enumerate() {
+                let (x, y) = (base.pos[0] + c * p[0] - s * p[1], base.pos[1] + s * p[0] + c * p[1]);
+                let h = ctx.ground.height(x, y);
+                let clean = (base.pos[2] - hs.offset - h).clamp(-1.0, 1.0) * hs.scale;
+                if hs.critic {
+                    critic_obs[NUM_CRITIC_OBS + k] = clean as f32;
+                }
+                if hs.actor {
+                    let noisy = if scan_noise > 0.0 { (base.pos[2] - hs.offset - h + scan_noise * (2.0 * self.rng.random::<f64>() - 1.0)).clamp(-1.0, 1.0) * hs.scale } else { clean };
+                    obs[NUM_OBS + k] = noisy as f32;
+                }
+            }
         }
     }
 }

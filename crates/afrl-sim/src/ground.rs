@@ -1,0 +1,132 @@
+//! The ground under the robots: MuJoCo's plane, or a terrain heightfield.
+//!
+//! A whole training grid (10 x 4 tiles of 8 m at 5 cm) holds millions of samples, and each robot
+//! owns its MuJoCo model (for per-robot friction and mass), so no robot carries the whole grid:
+//! each carries a square window of it, centred on a grid sample near the robot, and the window is
+//! moved along (data rewritten, geom moved) when the robot walks toward its edge. Under the
+//! robot the window is exactly the global terrain, so contacts are those of the full terrain.
+
+use crate::mj;
+use afrl_terrain::Terrain;
+use mujoco_rs::prelude::MjModel;
+
+pub struct Ground {
+    pub terrain: Option<Terrain>,
+    /// Samples per side of a robot's window.
+    pub window: usize,
+    /// Lowest terrain height; the heightfield geom sits at this z.
+    pub zmin: f64,
+    /// Height range the normalized heightfield data spans.
+    pub elevation: f64,
+}
+
+/// Where a robot's window is: the grid sample at its centre.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Window {
+    pub ci: usize,
+    pub cj: usize,
+}
+
+impl Ground {
+    pub fn plane() -> Self {
+        Self { terrain: None, window: 0, zmin: 0.0, elevation: 0.0 }
+    }
+
+    pub fn new(terrain: Terrain, window_size_m: f64) -> Self {
+        let half = ((window_size_m / 2.0) / terrain.h).round().max(2.0) as usize;
+        let (lo, hi) = terrain.min_max();
+        Self { window: 2 * half + 1, zmin: lo as f64, elevation: ((hi - lo) as f64).max(0.01), terrain: Some(terrain) }
+    }
+
+    /// MJCF `<asset>` content and world geom for this ground.
+    pub fn mjcf(&self, plane_friction: f64) -> (String, String) {
+        match &self.terrain {
+            None => (
+                String::new(),
+                format!(r#"<geom name="floor" type="plane" size="0 0 0.05" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#),
+            ),
+            Some(t) => {
+                let r = (self.window - 1) as f64 * t.h / 2.0;
+                (
+                    format!(r#"<hfield name="terrain" nrow="{w}" ncol="{w}" size="{r} {r} {e} 1.0"/>"#, w = self.window, e = self.elevation),
+                    format!(
+                        r#"<geom name="terrain" type="hfield" hfield="terrain" pos="0 0 {z}" friction="{f} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.6 0.65 0.6 1"/>"#,
+                        z = self.zmin,
+                        f = t.friction
+                    ),
+                )
+            }
+        }
+    }
+
+    /// Ground height under (x, y); the plane is at 0. Outside the terrain: its lowest height.
+    pub fn height(&self, x: f64, y: f64) -> f64 {
+        match &self.terrain {
+            None => 0.0,
+            Some(t) => t.height_at(x, y).unwrap_or(self.zmin),
+        }
+    }
+
+    /// Whether (x, y) is at least `margin` inside the terrain (always true for the plane).
+    pub fn inside(&self, x: f64, y: f64, margin: f64) -> bool {
+        match &self.terrain {
+            None => true,
+            Some(t) => {
+                let b = t.bounds();
+                x > b[0] + margin && x < b[2] - margin && y > b[1] + margin && y < b[3] - margin
+            }
+        }
+    }
+
+    /// The window centre for a robot at (x, y): the nearest grid sample.
+    pub fn window_for(&self, x: f64, y: f64) -> Window {
+        match &self.terrain {
+            None => Window::default(),
+            Some(t) => {
+                let ci = ((x - t.x0) / t.h).round().clamp(0.0, (t.nx - 1) as f64) as usize;
+                let cj = ((y - t.y0) / t.h).round().clamp(0.0, (t.ny - 1) as f64) as usize;
+                Window { ci, cj }
+            }
+        }
+    }
+
+    /// True when (x, y) is within `margin` m of the window's edge, so it must move.
+    pub fn needs_recentre(&self, w: Window, x: f64, y: f64, margin: f64) -> bool {
+        let Some(t) = &self.terrain else { return false };
+        let (cx, cy) = (t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h);
+        let half = (self.window - 1) as f64 * t.h / 2.0;
+        (x - cx).abs() > half - margin || (y - cy).abs() > half - margin
+    }
+
+    /// Writes the window's heights into a robot's model and moves the heightfield geom there.
+    /// A geom compiled at its body's origin is marked "same frame as the body", and MuJoCo then
+    /// ignores its `geom_pos`; the mark is cleared so the moved position counts. The world
+    /// position in `data` is moved too, so the change holds before the next kinematics pass.
+    /// MuJoCo's heightfield: sample (row r, column c) lies at x = (2c/(ncol-1) - 1) size_x,
+    /// y = (2r/(nrow-1) - 1) size_y around the geom, at height pos_z + data * size_z.
+    pub fn write_window(&self, data: &mut mj::Data, geom: usize, w: Window) {
+        let Some(t) = &self.terrain else { return };
+        let model: &mut MjModel = unsafe { data.model_mut() };
+        let n = self.window;
+        let half = (n / 2) as isize;
+        let (zmin, e) = (self.zmin as f32, self.elevation as f32);
+        {
+            let data = mj::hfield_data_mut(model);
+            for r in 0..n {
+                let j = w.cj as isize - half + r as isize;
+                for c in 0..n {
+                    let i = w.ci as isize - half + c as isize;
+                    let h = if i >= 0 && j >= 0 && (i as usize) < t.nx && (j as usize) < t.ny { t.heights[j as usize * t.nx + i as usize] } else { zmin };
+                    data[r * n + c] = ((h - zmin) / e).clamp(0.0, 1.0);
+                }
+            }
+        }
+        unsafe {
+            let m = model.ffi_mut();
+            *m.geom_sameframe.add(geom) = 0;
+        }
+        let p = [t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h, self.zmin];
+        mj::geom_pos_mut(model)[3 * geom..3 * geom + 3].copy_from_slice(&p);
+        mj::geom_xpos_mut(data)[3 * geom..3 * geom + 3].copy_from_slice(&p);
+    }
+}

@@ -1,0 +1,160 @@
+//! Robots on MuJoCo heightfield terrain: geometry, spawning, height scan, leaving, curriculum.
+use afrl_sim::config::*;
+use afrl_sim::{VecEnv, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
+
+fn on(spec: &str) -> EnvConfig {
+    let mut c = EnvConfig::default();
+    c.noise.enabled = false;
+    c.domain_rand = DomainRandConfig::nominal();
+    c.init.joint_scale = [1.0, 1.0];
+    c.init.base_velocity = 0.0;
+    c.terrain.spec = spec.into();
+    c.terrain.spawn_xy_noise = 0.0;
+    c.threads = 1;
+    c
+}
+
+fn zeros(env: &VecEnv) -> Vec<f32> {
+    vec![0.0; env.num_robots() * NUM_ACTIONS]
+}
+
+#[test]
+fn mujoco_heightfield_matches_the_terrain_heights() {
+    let env = VecEnv::new(on("straight-stairs:0.12"), 1, 0).unwrap();
+    let t = env.ground().terrain.as_ref().unwrap();
+    let o = env.robot_origin(0);
+    let mut checked = 0;
+    for dx in [-3.0, -2.0, 1.5, 2.2, 3.1, 4.4] {
+        for dy in [-3.0, -1.5, 1.5, 2.5] {
+            let (x, y) = (o[0] + dx, o[1] + dy);
+            let want = t.height_at(x, y).unwrap();
+            // Only compare on flat parts (not on a riser), where the surface is exact.
+            let flat = [-0.06, 0.06].iter().all(|&e| (t.height_at(x + e, y).unwrap() - want).abs() < 1e-9);
+            if !flat {
+                continue;
+            }
+            let got = env.raycast_ground(0, x, y);
+            assert!((got - want).abs() < 1e-4, "at ({x:.2}, {y:.2}): MuJoCo {got}, terrain {want}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 10, "{checked}");
+}
+
+#[test]
+fn robots_spawn_on_their_tile_and_stand_on_it() {
+    let mut cfg = on("stairs-down:0.15");
+    cfg.episode_length_s = 1.0;
+    let mut env = VecEnv::new(cfg, 1, 0).unwrap();
+    let o = env.robot_origin(0);
+    let top = env.ground().height(o[0], o[1]);
+    assert!(top > 0.5, "stairs-down spawns on the high platform: {top}");
+    assert!((env.base_state(0).pos[2] - (top + 0.8)).abs() < 1e-9);
+    for _ in 0..8 {
+        env.step(&zeros(&env)).unwrap();
+    }
+    let z = env.base_state(0).pos[2] - top;
+    assert!((z - 0.784).abs() < 0.015, "standing height above the platform {z}");
+}
+
+#[test]
+fn height_scan_reads_flat_ground_and_stairs() {
+    let mut cfg = on("flat");
+    cfg.height_scan.actor = true;
+    cfg.height_scan.critic = true;
+    let mut env = VecEnv::new(cfg, 1, 0).unwrap();
+    assert_eq!(env.num_obs(), NUM_OBS + 187);
+    assert_eq!(env.num_critic_obs(), NUM_CRITIC_OBS + 187);
+    env.step(&zeros(&env)).unwrap();
+    let z = env.base_state(0).pos[2];
+    let want = ((z - 0.5 - 0.0).clamp(-1.0, 1.0) * 5.0) as f32;
+    let scan = &env.obs()[NUM_OBS..];
+    assert!(scan.iter().all(|&v| (v - want).abs() < 1e-5), "flat scan {want}: {:?}", &scan[..5]);
+    assert_eq!(&env.critic_obs()[NUM_CRITIC_OBS..], scan);
+
+    // On straight stairs rising along +x, the 17 scan rows along x step by 0.12 m x 5 where a
+    // riser lies between them.
+    let mut cfg = on("straight-stairs:0.12");
+    cfg.height_scan.actor = true;
+    let mut env = VecEnv::new(cfg, 1, 0).unwrap();
+    let o = env.robot_origin(0);
+    env.set_base_position(0, [o[0] + 3.0, o[1], o[2] + 1.5]);
+    env.step(&zeros(&env)).unwrap();
+    let scan = &env.obs()[NUM_OBS..];
+    let column: Vec<f32> = (0..17).map(|i| scan[i * 11 + 5]).collect();
+    let mut steps = 0;
+    for w in column.windows(2) {
+        let d = w[0] - w[1];
+        if d.abs() > 1e-4 {
+            assert!((d - 0.6).abs() < 1e-3 || w[1] <= -4.999 || w[0] >= 4.999, "scan step {d}: {column:?}");
+            steps += 1;
+        }
+    }
+    assert!(steps >= 3, "{column:?}");
+}
+
+#[test]
+fn a_robot_that_leaves_the_terrain_is_reset() {
+    let mut env = VecEnv::new(on("flat"), 1, 0).unwrap();
+    let b = env.ground().terrain.as_ref().unwrap().bounds();
+    env.set_base_position(0, [b[2] - 0.5, 4.0, 0.8]);
+    env.step(&zeros(&env)).unwrap();
+    assert!(env.dones()[0] && env.time_outs()[0], "leaving is a time-out, not a failure");
+    let p = env.base_state(0).pos;
+    assert!(env.ground().inside(p[0], p[1], 2.0), "back on the terrain: {p:?}");
+}
+
+#[test]
+fn the_heightfield_window_follows_the_robot() {
+    let mut cfg = on("grid");
+    cfg.terrain.curriculum = CurriculumMode::None;
+    let mut env = VecEnv::new(cfg, 1, 3).unwrap();
+    let o = env.robot_origin(0);
+    // Jump 5.5 m: beyond the 12 m window's safety margin, so it must move with the robot.
+    let (x, y) = (o[0] + 5.5, o[1] + 0.3);
+    env.set_base_position(0, [x, y, env.ground().height(x, y) + 1.0]);
+    env.step(&zeros(&env)).unwrap();
+    let p = env.base_state(0).pos;
+    let t = env.ground().terrain.as_ref().unwrap();
+    for (dx, dy) in [(2.5, 0.0), (0.0, 2.5), (-1.5, -2.0)] {
+        let (qx, qy) = (p[0] + dx, p[1] + dy);
+        let want = t.height_at(qx, qy).unwrap();
+        let flat = [-0.06, 0.06].iter().all(|&e| (t.height_at(qx + e, qy).unwrap() - want).abs() < 1e-9 && (t.height_at(qx, qy + e).unwrap() - want).abs() < 1e-9);
+        if flat {
+            assert!((env.raycast_ground(0, qx, qy) - want).abs() < 1e-4);
+        }
+    }
+}
+
+#[test]
+fn game_curriculum_moves_robots_up_and_down() {
+    let mut cfg = on("grid");
+    cfg.episode_length_s = 0.1;
+    cfg.terrain.max_init_level = 4;
+    let mut env = VecEnv::new(cfg, 2, 1).unwrap();
+    env.set_fixed_command(Some([1.0, 0.0, 0.0]));
+    let before = env.terrain_levels();
+    // Robot 0 "walks" 5 m (more than half a tile); robot 1 stays, though commanded 1 m/s.
+    let o = env.robot_origin(0);
+    env.set_base_position(0, [o[0] + 5.0, o[1], env.ground().height(o[0] + 5.0, o[1]) + 0.8]);
+    for _ in 0..5 {
+        env.step(&zeros(&env)).unwrap();
+    }
+    let after = env.terrain_levels();
+    assert_eq!(after[0], before[0] + 1, "{before:?} -> {after:?}");
+    assert_eq!(after[1], before[1].saturating_sub(1), "{before:?} -> {after:?}");
+}
+
+#[test]
+fn linear_curriculum_puts_every_robot_on_the_trainers_row() {
+    let mut cfg = on("grid");
+    cfg.terrain.curriculum = CurriculumMode::Linear;
+    cfg.episode_length_s = 0.1;
+    let mut env = VecEnv::new(cfg, 4, 0).unwrap();
+    assert!(env.terrain_levels().iter().all(|&l| l == 0));
+    env.set_linear_level(6);
+    for _ in 0..5 {
+        env.step(&zeros(&env)).unwrap();
+    }
+    assert!(env.terrain_levels().iter().all(|&l| l == 6), "{:?}", env.terrain_levels());
+}
