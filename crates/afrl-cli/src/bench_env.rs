@@ -24,6 +24,9 @@ pub struct BenchEnvArgs {
     config: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also time the env on this terrain spec, next to flat ground.
+    #[arg(long)]
+    terrain: Option<String>,
     /// Also time the bare loop on MuJoCo's batch API (mjb_apply).
     #[arg(long)]
     batch_api: bool,
@@ -42,10 +45,28 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         cfg.sim.decimation = d;
     }
     cfg.validate()?;
+    let terrain = match &a.terrain {
+        Some(spec) => {
+            let mut tc = cfg.clone();
+            tc.terrain.spec = spec.clone();
+            tc.validate()?;
+            Some(afrl_sim::bench::bench_env_only(tc, a.robots, a.steps, a.seed)?)
+        }
+        None => None,
+    };
     let r = afrl_sim::bench::bench_env(cfg, a.robots, a.steps, a.seed, a.batch_api)?;
     if a.json {
-        println!("{}", serde_json::to_string(&r)?);
+        let mut v = serde_json::to_value(&r)?;
+        if let (Some(spec), Some(t)) = (&a.terrain, terrain) {
+            v["terrain"] = spec.clone().into();
+            v["terrain_env_transitions_per_s"] = t.into();
+            v["terrain_over_flat"] = (t / r.env_transitions_per_s).into();
+        }
+        println!("{v}");
     } else {
+        if let (Some(spec), Some(t)) = (&a.terrain, terrain) {
+            println!("on {spec}: env {t:.0} transitions/s ({:.2} x flat)", t / r.env_transitions_per_s);
+        }
         println!(
             "{} robots, {} threads, dt {} x {}: env {:.0} transitions/s, bare MuJoCo {:.0} transitions/s ({:.0} physics steps/s), ratio {:.3}",
             r.robots, r.threads, r.sim_dt, r.decimation, r.env_transitions_per_s, r.raw_physics_transitions_per_s, r.raw_physics_steps_per_s, r.ratio

@@ -37,6 +37,9 @@ pub struct PlayArgs {
     /// Keep the config's reset noise (joint scaling, base velocity).
     #[arg(long)]
     reset_noise: bool,
+    /// Terrain spec (flat, stairs:0.15, stairs-down:0.10, slope:0.3, ...); default: the config's (a plane).
+    #[arg(long)]
+    terrain: Option<String>,
     /// Worker threads (0 = all logical CPUs).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -62,6 +65,11 @@ pub struct PlayReport {
     /// Mean over robots and upright steps of |cmd_xy - v_xy| in the base frame (m/s).
     pub tracking_error_mps: f64,
     pub mean_abs_yaw_rate_error: f64,
+    pub terrain: String,
+    /// Mean height gained above the spawn point until the end or the first fall (m).
+    pub mean_dz_m: f64,
+    /// Stairs only: mean_dz_m over the step height (negative going down).
+    pub mean_steps_climbed: Option<f64>,
     pub fault_resets: u64,
 }
 
@@ -103,6 +111,9 @@ pub fn run(a: PlayArgs) -> Result<()> {
         cfg.sim.decimation = d;
     }
     cfg.threads = a.threads;
+    if let Some(t) = &a.terrain {
+        cfg.terrain.spec = t.clone();
+    }
     // No time-out inside the run: one episode per robot.
     cfg.episode_length_s = cfg.episode_length_s.max(a.seconds + 1.0);
     cfg.validate()?;
@@ -122,8 +133,9 @@ pub fn run(a: PlayArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{} robots, {:.1} s at cmd ({}, {}, {}), dt {} x {}:\n  survival {:.1}% ({} falls)\n  mean dx {:.2} m, mean vx {:.3} m/s, tracking error {:.3} m/s",
+            "{} robots on {}, {:.1} s at cmd ({}, {}, {}), dt {} x {}:\n  survival {:.1}% ({} falls)\n  mean dx {:.2} m, mean vx {:.3} m/s, tracking error {:.3} m/s, mean dz {:.2} m",
             report.robots,
+            report.terrain,
             report.seconds,
             cmd[0],
             cmd[1],
@@ -134,7 +146,8 @@ pub fn run(a: PlayArgs) -> Result<()> {
             report.falls,
             report.mean_dx_m,
             report.mean_vx_mps,
-            report.tracking_error_mps
+            report.tracking_error_mps,
+            report.mean_dz_m
         );
     }
     Ok(())
@@ -181,6 +194,13 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
         }
     }
     let falls = alive.iter().filter(|a| !**a).count();
+    let ground_z: Vec<f64> = (0..robots).map(|i| env.robot_origin(i)[2]).collect();
+    let dz: Vec<f64> = (0..robots).map(|i| env.ground().height(last_pos[i][0], last_pos[i][1]) - ground_z[i]).collect();
+    let terrain = env.config().terrain.spec.clone();
+    let step = match terrain.parse::<afrl_terrain::TerrainSpec>() {
+        Ok(afrl_terrain::TerrainSpec::Single(k @ (afrl_terrain::TileKind::StairsUp(_) | afrl_terrain::TileKind::StairsDown(_) | afrl_terrain::TileKind::StraightStairs(_)))) if k.parameter() > 0.0 => Some(k.parameter()),
+        _ => None,
+    };
     let dx: Vec<f64> = (0..robots).map(|i| last_pos[i][0] - start[i][0]).collect();
     let vx: Vec<f64> = (0..robots).map(|i| if alive_steps[i] > 0 { dx[i] / (alive_steps[i] as f64 * policy_dt) } else { 0.0 }).collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
@@ -197,5 +217,8 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
         tracking_error_mps: if err_n > 0 { err_sum / err_n as f64 } else { f64::NAN },
         mean_abs_yaw_rate_error: if err_n > 0 { yaw_err_sum / err_n as f64 } else { f64::NAN },
         fault_resets: env.fault_resets(),
+        mean_steps_climbed: step.map(|h| mean(&dz) / h),
+        mean_dz_m: mean(&dz),
+        terrain,
     })
 }

@@ -117,3 +117,38 @@ fn bench_env_reports_both_throughputs() {
     }
     assert_eq!(v["threads"], 1);
 }
+
+#[test]
+fn terrain_reports_requested_and_measured_and_draws_png() {
+    let (code, out, err) = afrl(&["terrain", "--spec", "stairs:0.15", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let t = &v["tiles"][0];
+    assert_eq!(t["kind"], "stairs");
+    assert_eq!(t["requested"], 0.15);
+    assert!((t["measured"].as_f64().unwrap() - 0.15).abs() < 1e-6, "{t}");
+    assert!(v["memory_bytes"].as_u64().unwrap() > 0 && v["build_seconds"].as_f64().unwrap() >= 0.0);
+    let png = tmp("grid.png");
+    let (code, out, err) = afrl(&["terrain", "--spec", "grid", "--out", png.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["tiles"].as_array().unwrap().len(), 40);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let (code, _, err) = afrl(&["terrain", "--spec", "ladder:0.1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("unknown terrain kind `ladder`"), "{err}");
+}
+
+#[test]
+fn play_on_terrain_reports_height_gained() {
+    let p = zero_policy();
+    let (code, out, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "1", "--robots", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["terrain"], "stairs:0.1");
+    assert!(v["mean_steps_climbed"].as_f64().is_some(), "{v}");
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--terrain", "stairs:x", "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("terrain.spec"), "{err}");
+}

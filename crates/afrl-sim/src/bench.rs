@@ -25,6 +25,20 @@ pub struct EnvBench {
     pub raw_resets: usize,
 }
 
+/// Transitions/s of the env alone (zero actions), e.g. on a terrain.
+pub fn bench_env_only(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<f64, EnvError> {
+    let mut env = VecEnv::new(cfg, robots, seed)?;
+    let actions = vec![0.0f32; robots * NUM_ACTIONS];
+    for _ in 0..10 {
+        env.step(&actions)?;
+    }
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        env.step(&actions)?;
+    }
+    Ok((robots * steps) as f64 / t0.elapsed().as_secs_f64())
+}
+
 /// Runs `steps` policy steps of the env (zero actions: the PD controller holds the default pose
 /// until the robot tips and is reset) and the same number of `decimation`-step rounds of bare
 /// `mj_step` on identical per-robot models and data, on the same thread pool. The bare loop

@@ -594,6 +594,7 @@ impl EnvConfig {
         self.noise.enabled = false;
         self.domain_rand = DomainRandConfig::nominal();
         self.termination.rule = TerminationRule::Evaluation;
+        self.terrain.spawn_xy_noise = 0.0;
         self
     }
 }

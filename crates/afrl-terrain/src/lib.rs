@@ -131,7 +131,10 @@ impl TerrainConfig {
 pub struct Tile {
     pub row: usize,
     pub col: usize,
+    #[serde(serialize_with = "kind_name")]
     pub kind: TileKind,
+    /// The tile as a spec string, e.g. `stairs:0.15`.
+    pub spec: String,
     /// The step height / height variation / grade / obstacle height asked for.
     pub requested: f64,
     /// The same quantity measured back from the heights.
@@ -142,6 +145,10 @@ pub struct Tile {
     pub spawn: [f64; 3],
     /// World bounds of the tile: x0, y0, x1, y1.
     pub bounds: [f64; 4],
+}
+
+fn kind_name<S: serde::Serializer>(k: &TileKind, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(k.name())
 }
 
 /// Heights on a regular grid of samples `x = x0 + i·h`, `y = y0 + j·h`, stored row-major in y:
@@ -200,6 +207,7 @@ impl Terrain {
                     row: r,
                     col: c,
                     kind: k,
+                    spec: k.to_string(),
                     requested: k.parameter(),
                     measured: local.measured,
                     tread_m: local.tread,
