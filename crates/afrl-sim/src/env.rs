@@ -30,6 +30,22 @@ pub enum EnvError {
     Terrain(#[from] afrl_terrain::TerrainConfigError),
 }
 
+const SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-1";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct EnvSnapshot {
+    format: String,
+    config: String,
+    common_step: u64,
+    fault_resets: u64,
+    linear_level: usize,
+    scales: Vec<f64>,
+    fixed_command: Option<[f64; 3]>,
+    obs: Vec<f32>,
+    critic_obs: Vec<f32>,
+    robots: Vec<crate::robot::RobotSnapshot>,
+}
+
 pub struct VecEnv {
     cfg: EnvConfig,
     layout: Layout,
@@ -403,6 +419,53 @@ impl VecEnv {
     pub fn inject_fault(&mut self, robot: usize) {
         let mut w = mj::view_mut(&mut self.robots[robot].data);
         w.qvel()[7] = f64::NAN;
+    }
+
+    /// Serializes the whole environment (every robot's MuJoCo state, RNG stream, commands,
+    /// gait and episode bookkeeping) so that `load_state` on an env built from the same config
+    /// continues bit for bit.
+    pub fn save_state(&self) -> Vec<u8> {
+        let snap = EnvSnapshot {
+            format: SNAPSHOT_FORMAT.into(),
+            config: serde_json::to_string(&self.cfg).expect("config serializes"),
+            common_step: self.common_step,
+            fault_resets: self.fault_resets,
+            linear_level: self.linear_level,
+            scales: self.scales.to_vec(),
+            fixed_command: self.fixed_command,
+            obs: self.obs.clone(),
+            critic_obs: self.critic_obs.clone(),
+            robots: self.robots.iter().map(|r| r.snapshot()).collect(),
+        };
+        serde_json::to_vec(&snap).expect("snapshot serializes")
+    }
+
+    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let snap: EnvSnapshot = serde_json::from_slice(bytes).map_err(|e| format!("not an afrl env snapshot: {e}"))?;
+        if snap.format != SNAPSHOT_FORMAT {
+            return Err(format!("env snapshot format `{}`, expected `{SNAPSHOT_FORMAT}`", snap.format));
+        }
+        if snap.robots.len() != self.robots.len() {
+            return Err(format!("env snapshot has {} robots, this env {}", snap.robots.len(), self.robots.len()));
+        }
+        if snap.config != serde_json::to_string(&self.cfg).expect("config serializes") {
+            return Err("env snapshot was taken with a different env config".into());
+        }
+        if snap.obs.len() != self.obs.len() || snap.critic_obs.len() != self.critic_obs.len() || snap.scales.len() != NUM_TERMS {
+            return Err("env snapshot buffers do not match this env".into());
+        }
+        let pristine = build_model_on(&self.cfg, &self.ground).map_err(|e| e.to_string())?;
+        for (r, s) in self.robots.iter_mut().zip(&snap.robots) {
+            r.restore(s, &self.layout, &self.ground, &pristine)?;
+        }
+        self.common_step = snap.common_step;
+        self.fault_resets = snap.fault_resets;
+        self.linear_level = snap.linear_level;
+        self.scales.copy_from_slice(&snap.scales);
+        self.fixed_command = snap.fixed_command;
+        self.obs = snap.obs;
+        self.critic_obs = snap.critic_obs;
+        Ok(())
     }
 
     /// Names of the reward terms in the order of `EpisodeRecord::term_sums`.

@@ -21,7 +21,7 @@ pub struct Ground {
 }
 
 /// Where a robot's window is: the grid sample at its centre.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Window {
     pub ci: usize,
     pub cj: usize,

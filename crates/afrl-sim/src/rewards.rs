@@ -181,7 +181,7 @@ fn raw_term(t: RewardTerm, x: &RewardInputs) -> f64 {
 /// legged_gym's feet air-time bookkeeping: reward (t_air - 0.5) at first contact, only when the
 /// planar command is non-zero. Contact is filtered with the previous step's because PhysX (and
 /// MuJoCo) contacts flicker on the first frame.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct AirTime {
     pub air_time: [f64; 2],
     pub last_contact: [bool; 2],

@@ -114,6 +114,46 @@ pub struct StepOutcome {
     pub fault: bool,
 }
 
+/// Friction of every robot geom and the pelvis mass, in the robot's own model.
+fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_mass: f64) {
+    let model = unsafe { data.model_mut() };
+    let fr = mj::geom_friction_mut(model);
+    for (g, &b) in layout.geom_body.iter().enumerate() {
+        if b != 0 {
+            fr[3 * g] = friction;
+        }
+    }
+    mj::body_mass_mut(model)[layout.pelvis] = pelvis_mass;
+    unsafe {
+        let m: *mut mujoco_rs::mujoco_c::mjModel = data.model_mut().ffi_mut();
+        mujoco_rs::mujoco_c::mj_setConst(m, data.ffi_mut());
+    }
+}
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RobotSnapshot {
+    rng: Pcg64,
+    command: [f64; 4],
+    actions: [f32; NUM_ACTIONS],
+    last_actions: [f32; NUM_ACTIONS],
+    last_dof_vel: [f64; NUM_DOF],
+    torques: [f64; NUM_DOF],
+    air_time: AirTime,
+    episode_step: u32,
+    episode_sums: Vec<f64>,
+    episode_return: f64,
+    episode_fell: bool,
+    penalty_multiplier: f32,
+    friction: f64,
+    added_mass: f64,
+    warnings_seen: [i32; 4],
+    origin: [f64; 3],
+    level: usize,
+    col: usize,
+    window: Window,
+    mujoco_state: Vec<f64>,
+}
+
 /// Base state in the quantities the observation and rewards use.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BaseState {
@@ -163,25 +203,12 @@ impl Robot {
         let (cfg, layout) = (ctx.cfg, ctx.layout);
         // One PCG stream per robot: results do not depend on how robots are spread over threads.
         let mut rng = Pcg64::new(0xcafe_f00d_d15e_a5e5_u128 ^ ((seed as u128) << 64), index as u128);
-        let mut model = model;
         let dr = &cfg.domain_rand;
         let friction = if dr.randomize_friction { rng.random_range(dr.friction_range[0]..=dr.friction_range[1]) } else { 1.0 };
         let added_mass = if dr.randomize_base_mass { rng.random_range(dr.added_mass_range[0]..=dr.added_mass_range[1]) } else { 0.0 };
-        {
-            let gb = &layout.geom_body;
-            let fr = mj::geom_friction_mut(&mut model);
-            for (g, &b) in gb.iter().enumerate() {
-                if b != 0 {
-                    fr[3 * g] = friction;
-                }
-            }
-            mj::body_mass_mut(&mut model)[layout.pelvis] += added_mass;
-        }
+        let nominal_pelvis_mass = mj::ModelView(model.ffi()).body_mass()[layout.pelvis];
         let mut data = Data::new(Box::new(model));
-        unsafe {
-            let m: *mut mujoco_rs::mujoco_c::mjModel = data.model_mut().ffi_mut();
-            mujoco_rs::mujoco_c::mj_setConst(m, data.ffi_mut());
-        }
+        apply_randomization(&mut data, layout, friction, nominal_pelvis_mass + added_mass);
         let mut r = Self {
             index,
             data,
@@ -211,6 +238,80 @@ impl Robot {
         };
         r.reset(ctx);
         r
+    }
+
+    /// Everything needed to continue this robot exactly (see `VecEnv::save_state`).
+    pub fn snapshot(&self) -> RobotSnapshot {
+        let m = self.data.model().ffi();
+        let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
+        let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
+        let mut state = vec![0.0; n];
+        unsafe { mujoco_rs::mujoco_c::mj_getState(m, self.data.ffi(), state.as_mut_ptr(), sig) };
+        RobotSnapshot {
+            rng: self.rng.clone(),
+            command: self.command,
+            actions: self.actions,
+            last_actions: self.last_actions,
+            last_dof_vel: self.last_dof_vel,
+            torques: self.torques,
+            air_time: self.air_time,
+            episode_step: self.episode_step,
+            episode_sums: self.episode_sums.to_vec(),
+            episode_return: self.episode_return,
+            episode_fell: self.episode_fell,
+            penalty_multiplier: self.penalty_multiplier,
+            friction: self.friction,
+            added_mass: self.added_mass,
+            warnings_seen: self.warnings_seen,
+            origin: self.origin,
+            level: self.level,
+            col: self.col,
+            window: self.window,
+            mujoco_state: state,
+        }
+    }
+
+    /// `pristine` is the compiled model the robot was built from: the robot's model is rebuilt
+    /// from it in the same order as at construction (randomization, then mj_setConst, then the
+    /// terrain window), because mj_setConst's result depends on the model's state when it runs.
+    pub fn restore(&mut self, s: &RobotSnapshot, layout: &Layout, ground: &Ground, pristine: &MjModel) -> Result<(), String> {
+        let m = self.data.model().ffi();
+        let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
+        let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
+        if s.mujoco_state.len() != n || s.episode_sums.len() != NUM_TERMS {
+            return Err(format!("robot {}: snapshot sizes do not match this model", self.index));
+        }
+        let nominal_pelvis_mass = mj::ModelView(pristine.ffi()).body_mass()[layout.pelvis];
+        self.data.swap_model(Box::new(pristine.clone()));
+        mj::reset(&mut self.data);
+        apply_randomization(&mut self.data, layout, s.friction, nominal_pelvis_mass + s.added_mass);
+        if let Some(g) = layout.terrain_geom {
+            ground.write_window(&mut self.data, g, s.window);
+        }
+        mj::reset(&mut self.data);
+        let m: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
+        unsafe { mujoco_rs::mujoco_c::mj_setState(m, self.data.ffi_mut(), s.mujoco_state.as_ptr(), sig) };
+        mj::forward(&mut self.data);
+        self.rng = s.rng.clone();
+        self.command = s.command;
+        self.actions = s.actions;
+        self.last_actions = s.last_actions;
+        self.last_dof_vel = s.last_dof_vel;
+        self.torques = s.torques;
+        self.air_time = s.air_time;
+        self.episode_step = s.episode_step;
+        self.episode_sums.copy_from_slice(&s.episode_sums);
+        self.episode_return = s.episode_return;
+        self.episode_fell = s.episode_fell;
+        self.penalty_multiplier = s.penalty_multiplier;
+        self.friction = s.friction;
+        self.added_mass = s.added_mass;
+        self.warnings_seen = s.warnings_seen;
+        self.origin = s.origin;
+        self.level = s.level;
+        self.col = s.col;
+        self.window = s.window;
+        Ok(())
     }
 
     /// legged_gym's terrain curriculum, applied when an episode ends.

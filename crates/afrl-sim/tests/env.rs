@@ -351,3 +351,31 @@ fn standing_robot_feels_its_weight_on_the_feet() {
     let late_contact = e.term_sums[RewardTerm::Contact.index()] / (0.18 * 0.02);
     assert!(late_contact >= 10.0 && late_contact <= 20.0, "contact count {late_contact}");
 }
+
+#[test]
+fn a_saved_env_continues_bit_for_bit() {
+    let mut cfg = EnvConfig::default(); // randomization, noise, pushes
+    cfg.domain_rand.push_interval_s = 0.2;
+    cfg.threads = 2;
+    let a: Vec<f32> = (0..48).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
+    let mut env = VecEnv::new(cfg.clone(), 4, 3).unwrap();
+    for _ in 0..15 {
+        env.step(&a).unwrap();
+    }
+    let snap = env.save_state();
+    let mut straight = vec![];
+    for _ in 0..40 {
+        env.step(&a).unwrap();
+        straight.push((env.obs().to_vec(), env.rewards().to_vec(), env.dones().to_vec()));
+    }
+    // A fresh env from another seed, restored from the snapshot, follows the same path.
+    let mut other = VecEnv::new(cfg.clone(), 4, 99).unwrap();
+    other.load_state(&snap).unwrap();
+    for (k, want) in straight.iter().enumerate() {
+        other.step(&a).unwrap();
+        assert_eq!(&(other.obs().to_vec(), other.rewards().to_vec(), other.dones().to_vec()), want, "step {k}");
+    }
+    let mut wrong = VecEnv::new(cfg, 3, 3).unwrap();
+    assert!(wrong.load_state(&snap).unwrap_err().contains("robots"));
+    assert!(wrong.load_state(b"garbage").is_err());
+}

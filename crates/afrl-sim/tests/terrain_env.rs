@@ -158,3 +158,31 @@ fn linear_curriculum_puts_every_robot_on_the_trainers_row() {
     }
     assert!(env.terrain_levels().iter().all(|&l| l == 6), "{:?}", env.terrain_levels());
 }
+
+#[test]
+fn a_saved_env_on_terrain_continues_bit_for_bit() {
+    let mut cfg = EnvConfig::default();
+    cfg.terrain.spec = "grid".into();
+    cfg.threads = 1;
+    let a: Vec<f32> = (0..36).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
+    let mut env = VecEnv::new(cfg.clone(), 3, 5).unwrap();
+    for _ in 0..20 {
+        env.step(&a).unwrap();
+    }
+    let snap = env.save_state();
+    let mut other = VecEnv::new(cfg, 3, 6).unwrap();
+    other.load_state(&snap).unwrap();
+    assert!(other.save_state() == snap, "a restored env saves the same snapshot");
+    let o = env.robot_origin(0);
+    for (dx, dy) in [(0.5, 0.5), (1.0, -2.0), (-2.0, 1.5), (3.0, 3.0)] {
+        assert_eq!(env.raycast_ground(0, o[0] + dx, o[1] + dy), other.raycast_ground(0, o[0] + dx, o[1] + dy), "{dx} {dy}");
+    }
+    for k in 0..60 {
+        env.step(&a).unwrap();
+        other.step(&a).unwrap();
+        assert_eq!(env.obs(), other.obs(), "step {k}");
+        assert_eq!(env.rewards(), other.rewards(), "step {k}");
+    }
+    assert_eq!(env.terrain_levels(), other.terrain_levels());
+}
+
