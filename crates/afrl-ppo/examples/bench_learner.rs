@@ -1,0 +1,9 @@
+//! `cargo run --release -p afrl-ppo --example bench_learner -- [ROBOTS] [STEPS]`
+//! (thread count from RAYON_NUM_THREADS). Prints the result as JSON.
+fn main() {
+    let mut args = std::env::args().skip(1).map(|a| a.parse::<usize>().expect("ROBOTS STEPS as integers"));
+    let robots = args.next().unwrap_or(4096);
+    let steps = args.next().unwrap_or(24);
+    let r = afrl_ppo::bench_learner(robots, steps).expect("benchmark");
+    println!("{}", serde_json::to_string(&r).unwrap());
+}

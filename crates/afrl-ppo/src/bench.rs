@@ -1,0 +1,80 @@
+//! `afrl bench learner`: one full PPO update (LSTM actor and critic, G1 sizes, default config)
+//! on random data, and the policy inference of one rollout.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64;
+use serde::Serialize;
+
+use crate::config::PpoConfig;
+use crate::inference::{net_step, Memory};
+use crate::params::Dims;
+use crate::ppo::update;
+use crate::runner::Learner;
+use crate::PpoError;
+
+pub const G1_DIMS: Dims = Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    pub robots: usize,
+    pub steps: usize,
+    pub threads: usize,
+    /// Wall time of one `update` (5 epochs × 4 mini-batches by default).
+    pub update_seconds: f64,
+    /// Wall time of the actor and critic forward passes (plus action sampling) for `steps`
+    /// steps of `robots` robots, i.e. the policy's share of one rollout.
+    pub inference_seconds_per_iteration: f64,
+}
+
+/// Runs the benchmark with the default G1 config in the current rayon pool.
+pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
+    let cfg = PpoConfig { num_steps_per_env: steps, ..PpoConfig::default() };
+    let mut l = Learner::new(cfg, G1_DIMS, num_envs)?;
+    let mut rng = Pcg64::seed_from_u64(7);
+    let (spec, p) = (&l.spec, &l.params);
+    let d = spec.dims;
+
+    // Inference: the same calls the rollout makes.
+    let mut mem_a = Memory::zeros(num_envs, spec.actor.hidden());
+    let mut mem_c = Memory::zeros(num_envs, spec.critic.hidden());
+    let obs: Vec<f32> = (0..num_envs * d.num_obs).map(|_| rng.sample(StandardNormal)).collect();
+    let cobs: Vec<f32> = (0..num_envs * d.num_critic_obs).map(|_| rng.sample(StandardNormal)).collect();
+    let t0 = Instant::now();
+    let mut sink = 0.0f32;
+    for _ in 0..steps {
+        let mu = net_step(spec, p, &spec.actor, &obs, num_envs, Some(&mut mem_a));
+        let v = net_step(spec, p, &spec.critic, &cobs, num_envs, Some(&mut mem_c));
+        for m in &mu {
+            let z: f32 = rng.sample(StandardNormal);
+            sink += m + 0.8 * z;
+        }
+        sink += v[0];
+    }
+    let inference_seconds_per_iteration = t0.elapsed().as_secs_f64();
+    assert!(sink.is_finite());
+
+    // Random rollout with G1-like episode ends (about one per 500 steps per robot).
+    let s = &mut l.storage;
+    for x in s.obs.iter_mut().chain(s.critic_obs.iter_mut()).chain(s.actions.iter_mut()).chain(s.mu.iter_mut()) {
+        *x = rng.sample(StandardNormal);
+    }
+    for i in 0..steps * num_envs {
+        s.rewards[i] = rng.random_range(0.0..0.1);
+        s.values[i] = rng.random_range(0.0..1.0);
+        s.log_prob[i] = rng.random_range(-12.0..-8.0);
+        s.dones[i] = rng.random_bool(1.0 / 500.0);
+    }
+    s.sigma.fill(0.8);
+    s.mem_a0 = Some(Memory { hidden: mem_a.hidden, h: mem_a.h.clone(), c: mem_a.c.clone() });
+    s.mem_c0 = Some(Memory { hidden: mem_c.hidden, h: mem_c.h.clone(), c: mem_c.c.clone() });
+    let last: Vec<f32> = (0..num_envs).map(|_| rng.random_range(0.0..1.0)).collect();
+    s.compute_returns(&last, l.cfg.gamma, l.cfg.lam);
+
+    let t1 = Instant::now();
+    update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, &mut rng)?;
+    let update_seconds = t1.elapsed().as_secs_f64();
+    Ok(BenchResult { robots: num_envs, steps, threads: rayon::current_num_threads(), update_seconds, inference_seconds_per_iteration })
+}

@@ -1,0 +1,209 @@
+//! Checkpoints (safetensors): weights under their PyTorch names, Adam moments, iteration,
+//! learning rate, RNG and rollout state; and the actor-only export in rsl_rl's layout.
+
+use std::collections::HashMap;
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use crate::inference::Memory;
+use crate::runner::{Learner, RolloutState, VecEnv};
+use crate::PpoError;
+
+const FORMAT: &str = "afrl-ppo-checkpoint-1";
+
+fn bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn floats(t: &TensorView) -> Result<Vec<f32>, PpoError> {
+    if t.dtype() != Dtype::F32 {
+        return Err(PpoError::Checkpoint(format!("tensor has dtype {:?}, expected F32", t.dtype())));
+    }
+    Ok(t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+}
+
+/// Writes `data` to `path` so that a reader sees the old file or the complete new one, never a
+/// torn write: temp file in the same directory, fsync, rename, fsync of the directory.
+pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), PpoError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| PpoError::Checkpoint(format!("{} is not a file path", path.display())))?;
+    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let io = |e: std::io::Error| PpoError::Checkpoint(format!("writing {}: {e}", path.display()));
+    {
+        let mut f = File::create(&tmp).map_err(io)?;
+        f.write_all(data).map_err(io)?;
+        f.sync_all().map_err(io)?;
+    }
+    fs::rename(&tmp, path).map_err(io)?;
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+struct Tensors {
+    list: Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
+}
+
+impl Tensors {
+    fn f32(&mut self, name: impl Into<String>, shape: Vec<usize>, v: &[f32]) {
+        self.list.push((name.into(), Dtype::F32, shape, bytes(v)));
+    }
+
+    fn serialize(&self, meta: HashMap<String, String>) -> Result<Vec<u8>, PpoError> {
+        let views: Vec<(String, TensorView)> = self
+            .list
+            .iter()
+            .map(|(n, d, s, b)| TensorView::new(*d, s.clone(), b).map(|v| (n.clone(), v)))
+            .collect::<Result<_, _>>()
+            .map_err(|e| PpoError::Checkpoint(e.to_string()))?;
+        safetensors::serialize(views, &Some(meta)).map_err(|e| PpoError::Checkpoint(e.to_string()))
+    }
+}
+
+fn push_memory(t: &mut Tensors, prefix: &str, m: &Option<Memory>) {
+    if let Some(m) = m {
+        let n = m.h.len() / m.hidden;
+        t.f32(format!("rollout.{prefix}.h"), vec![n, m.hidden], &m.h);
+        t.f32(format!("rollout.{prefix}.c"), vec![n, m.hidden], &m.c);
+    }
+}
+
+fn read_memory(st: &SafeTensors, prefix: &str, hidden: usize) -> Result<Option<Memory>, PpoError> {
+    match (st.tensor(&format!("rollout.{prefix}.h")), st.tensor(&format!("rollout.{prefix}.c"))) {
+        (Ok(h), Ok(c)) => Ok(Some(Memory { hidden, h: floats(&h)?, c: floats(&c)? })),
+        _ => Ok(None),
+    }
+}
+
+impl Learner {
+    fn weight_tensors(&self, t: &mut Tensors, indices: &[usize]) {
+        for &i in indices {
+            let p = &self.spec.params[i];
+            t.f32(p.name.clone(), p.shape.clone(), self.spec.slice(&self.params, i));
+        }
+    }
+
+    /// Full training state. With `env` (and an environment that supports snapshots) the
+    /// rollout continues exactly where it stopped after `load_checkpoint`.
+    pub fn save_checkpoint<E: VecEnv + ?Sized>(&self, path: &Path, env: Option<&E>) -> Result<(), PpoError> {
+        let mut t = Tensors { list: Vec::new() };
+        let all: Vec<usize> = (0..self.spec.params.len()).collect();
+        self.weight_tensors(&mut t, &all);
+        for p in &self.spec.params {
+            let r = p.offset..p.offset + p.len;
+            t.f32(format!("optimizer.exp_avg.{}", p.name), p.shape.clone(), &self.adam.exp_avg[r.clone()]);
+            t.f32(format!("optimizer.exp_avg_sq.{}", p.name), p.shape.clone(), &self.adam.exp_avg_sq[r]);
+        }
+        let mut meta = HashMap::new();
+        meta.insert("format".into(), FORMAT.into());
+        meta.insert("iteration".into(), self.iteration.to_string());
+        meta.insert("learning_rate".into(), format!("{:e}", self.learning_rate));
+        meta.insert("optimizer.step".into(), self.adam.step.to_string());
+        meta.insert("rng".into(), serde_json::to_string(&self.rng).map_err(|e| PpoError::Checkpoint(e.to_string()))?);
+        meta.insert("config".into(), serde_json::to_string(&self.cfg).map_err(|e| PpoError::Checkpoint(e.to_string()))?);
+        let env_state = env.and_then(|e| e.save_state());
+        if let (Some(ro), Some(state)) = (&self.rollout, env_state) {
+            let n = self.num_envs;
+            t.f32("rollout.obs", vec![n, self.spec.dims.num_obs], &ro.obs);
+            t.f32("rollout.critic_obs", vec![n, self.spec.dims.num_critic_obs], &ro.critic_obs);
+            push_memory(&mut t, "memory", &ro.mem_a);
+            push_memory(&mut t, "memory_c", &ro.mem_c);
+            t.f32("rollout.episode_return", vec![n], &ro.episode_return);
+            t.f32("rollout.episode_length", vec![n], &ro.episode_length);
+            t.list.push(("env.state".into(), Dtype::U8, vec![state.len()], state));
+        }
+        write_atomic(path, &t.serialize(meta)?)
+    }
+
+    /// Loads weights only (`--init-from`): optimizer, iteration and RNG stay fresh.
+    pub fn load_weights(&mut self, path: &Path) -> Result<(), PpoError> {
+        let buf = read(path)?;
+        let st = SafeTensors::deserialize(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
+        self.params = self.read_params(&st, "")?;
+        Ok(())
+    }
+
+    fn read_params(&self, st: &SafeTensors, prefix: &str) -> Result<Vec<f32>, PpoError> {
+        let mut out = vec![0.0f32; self.spec.total];
+        for p in &self.spec.params {
+            let name = format!("{prefix}{}", p.name);
+            let t = st.tensor(&name).map_err(|_| PpoError::Checkpoint(format!("missing tensor {name}")))?;
+            if t.shape() != p.shape.as_slice() {
+                return Err(PpoError::Checkpoint(format!("{name} has shape {:?}, the model expects {:?}", t.shape(), p.shape)));
+            }
+            out[p.offset..p.offset + p.len].copy_from_slice(&floats(&t)?);
+        }
+        Ok(out)
+    }
+
+    /// Restores everything `save_checkpoint` wrote. If the checkpoint carries an environment
+    /// snapshot and `env` is given, the environment is restored too and the next iteration
+    /// continues the same rollout; otherwise the next iteration starts with a reset.
+    pub fn load_checkpoint<E: VecEnv + ?Sized>(&mut self, path: &Path, env: Option<&mut E>) -> Result<(), PpoError> {
+        let buf = read(path)?;
+        let (_, header) = SafeTensors::read_metadata(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(FORMAT) {
+            return Err(PpoError::Checkpoint(format!("{} is not an afrl-ppo training checkpoint", path.display())));
+        }
+        let get = |k: &str| meta.get(k).ok_or_else(|| PpoError::Checkpoint(format!("checkpoint metadata lacks {k}")));
+        let parse_err = |k: &str| PpoError::Checkpoint(format!("checkpoint metadata {k} is malformed"));
+        let st = SafeTensors::deserialize(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
+        let params = self.read_params(&st, "")?;
+        let m = self.read_params(&st, "optimizer.exp_avg.")?;
+        let v = self.read_params(&st, "optimizer.exp_avg_sq.")?;
+        let iteration = get("iteration")?.parse().map_err(|_| parse_err("iteration"))?;
+        let lr = get("learning_rate")?.parse().map_err(|_| parse_err("learning_rate"))?;
+        let step = get("optimizer.step")?.parse().map_err(|_| parse_err("optimizer.step"))?;
+        let rng = serde_json::from_str(get("rng")?).map_err(|_| parse_err("rng"))?;
+        let mut rollout = None;
+        if let (Some(env), Ok(state)) = (env, st.tensor("env.state")) {
+            let f = |name: &str| st.tensor(name).map_err(|_| PpoError::Checkpoint(format!("missing {name}"))).and_then(|t| floats(&t));
+            let ro = RolloutState {
+                obs: f("rollout.obs")?,
+                critic_obs: f("rollout.critic_obs")?,
+                mem_a: read_memory(&st, "memory", self.spec.actor.hidden())?,
+                mem_c: read_memory(&st, "memory_c", self.spec.critic.hidden())?,
+                episode_return: f("rollout.episode_return")?,
+                episode_length: f("rollout.episode_length")?,
+            };
+            if ro.obs.len() != self.num_envs * self.spec.dims.num_obs {
+                return Err(PpoError::Checkpoint("checkpoint was written with a different number of environments".into()));
+            }
+            env.load_state(state.data()).map_err(PpoError::Env)?;
+            rollout = Some(ro);
+        }
+        self.params = params;
+        self.adam.exp_avg = m;
+        self.adam.exp_avg_sq = v;
+        self.adam.step = step;
+        self.iteration = iteration;
+        self.learning_rate = lr;
+        self.rng = rng;
+        self.rollout = rollout;
+        Ok(())
+    }
+
+    /// The actor alone with rsl_rl / unitree_rl_gym tensor names (`memory.*`, `actor.*`, `std`).
+    pub fn export_actor(&self, path: &Path) -> Result<(), PpoError> {
+        let mut t = Tensors { list: Vec::new() };
+        let mut idx = self.spec.actor_param_indices();
+        idx.push(self.spec.std);
+        self.weight_tensors(&mut t, &idx);
+        let mut meta = HashMap::new();
+        meta.insert("format".into(), "rsl_rl-actor".into());
+        meta.insert("arch".into(), format!("{:?}", self.spec.arch).to_lowercase());
+        meta.insert("num_obs".into(), self.spec.dims.num_obs.to_string());
+        meta.insert("num_actions".into(), self.spec.dims.num_actions.to_string());
+        meta.insert("activation".into(), "elu".into());
+        write_atomic(path, &t.serialize(meta)?)
+    }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, PpoError> {
+    fs::read(path).map_err(|e| PpoError::Checkpoint(format!("reading {}: {e}", path.display())))
+}

@@ -1,0 +1,188 @@
+//! Learner configuration. Defaults are the G1 settings of `G1-FACTS.md` (rsl_rl v1.0.2 as
+//! pinned by unitree_rl_gym), so an empty `[ppo]` table trains like that stack.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PpoError;
+
+/// Network family of the actor and the critic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Arch {
+    /// LSTM memory (one layer) followed by an ELU MLP head, as rsl_rl's `ActorCriticRecurrent`.
+    Lstm,
+    /// Plain ELU MLP, as rsl_rl's `ActorCritic`.
+    Mlp,
+}
+
+/// Learning-rate schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// Adapt the rate to the measured KL divergence of every mini-batch.
+    Adaptive,
+    /// Keep `learning_rate`.
+    Fixed,
+}
+
+/// Actor-critic architecture.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicyConfig {
+    pub arch: Arch,
+    /// LSTM hidden size, used when `arch = "lstm"`.
+    pub rnn_hidden_size: usize,
+    /// Hidden widths of the actor's MLP head (after the LSTM, or on the observation).
+    pub actor_hidden_dims: Vec<usize>,
+    /// Hidden widths of the critic's MLP head.
+    pub critic_hidden_dims: Vec<usize>,
+    /// Initial value of the state-independent action standard deviation.
+    pub init_noise_std: f32,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self {
+            arch: Arch::Lstm,
+            rnn_hidden_size: 64,
+            actor_hidden_dims: vec![32],
+            critic_hidden_dims: vec![32],
+            init_noise_std: 0.8,
+        }
+    }
+}
+
+/// PPO hyper-parameters (names follow rsl_rl's `algorithm` / `runner` config where one exists).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Transitions collected per environment and iteration.
+    pub num_steps_per_env: usize,
+    pub num_learning_epochs: usize,
+    /// Mini-batches per epoch; the recurrent generator splits the environments into this many groups.
+    pub num_mini_batches: usize,
+    pub clip_param: f32,
+    pub gamma: f32,
+    pub lam: f32,
+    pub value_loss_coef: f32,
+    pub use_clipped_value_loss: bool,
+    pub entropy_coef: f32,
+    pub learning_rate: f32,
+    pub schedule: Schedule,
+    pub desired_kl: f32,
+    pub min_lr: f32,
+    pub max_lr: f32,
+    pub max_grad_norm: f32,
+    /// Seed of the learner's RNG (action noise, parameter initialisation).
+    pub seed: u64,
+    pub policy: PolicyConfig,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            num_steps_per_env: 24,
+            num_learning_epochs: 5,
+            num_mini_batches: 4,
+            clip_param: 0.2,
+            gamma: 0.99,
+            lam: 0.95,
+            value_loss_coef: 1.0,
+            use_clipped_value_loss: true,
+            entropy_coef: 0.01,
+            learning_rate: 1e-3,
+            schedule: Schedule::Adaptive,
+            desired_kl: 0.01,
+            min_lr: 1e-5,
+            max_lr: 1e-2,
+            max_grad_norm: 1.0,
+            seed: 1,
+            policy: PolicyConfig::default(),
+        }
+    }
+}
+
+fn bad(key: &str, value: impl std::fmt::Display, reason: &str) -> PpoError {
+    PpoError::Config { key: key.to_string(), value: value.to_string(), reason: reason.to_string() }
+}
+
+fn check_unit(key: &str, v: f32, open_low: bool) -> Result<(), PpoError> {
+    let ok = v.is_finite() && v <= 1.0 && if open_low { v > 0.0 } else { v >= 0.0 };
+    if ok { Ok(()) } else { Err(bad(key, v, if open_low { "must be in (0, 1]" } else { "must be in [0, 1]" })) }
+}
+
+fn check_pos(key: &str, v: f32) -> Result<(), PpoError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(key, v, "must be a finite number > 0")) }
+}
+
+fn check_nonneg(key: &str, v: f32) -> Result<(), PpoError> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(bad(key, v, "must be a finite number >= 0")) }
+}
+
+impl PpoConfig {
+    /// Checks every value; the error names the offending key (as written in TOML, under `ppo.`).
+    pub fn validate(&self) -> Result<(), PpoError> {
+        for (key, v) in [
+            ("ppo.num_steps_per_env", self.num_steps_per_env),
+            ("ppo.num_learning_epochs", self.num_learning_epochs),
+            ("ppo.num_mini_batches", self.num_mini_batches),
+        ] {
+            if v == 0 {
+                return Err(bad(key, v, "must be >= 1"));
+            }
+        }
+        check_unit("ppo.gamma", self.gamma, false)?;
+        check_unit("ppo.lam", self.lam, false)?;
+        check_unit("ppo.clip_param", self.clip_param, true)?;
+        check_nonneg("ppo.value_loss_coef", self.value_loss_coef)?;
+        check_nonneg("ppo.entropy_coef", self.entropy_coef)?;
+        check_pos("ppo.learning_rate", self.learning_rate)?;
+        check_pos("ppo.desired_kl", self.desired_kl)?;
+        check_pos("ppo.min_lr", self.min_lr)?;
+        check_pos("ppo.max_lr", self.max_lr)?;
+        check_pos("ppo.max_grad_norm", self.max_grad_norm)?;
+        if self.min_lr > self.max_lr {
+            return Err(bad("ppo.min_lr", self.min_lr, &format!("must be <= ppo.max_lr ({})", self.max_lr)));
+        }
+        if self.schedule == Schedule::Adaptive
+            && !(self.min_lr..=self.max_lr).contains(&self.learning_rate)
+        {
+            return Err(bad(
+                "ppo.learning_rate",
+                self.learning_rate,
+                &format!("must lie in [ppo.min_lr, ppo.max_lr] = [{}, {}] with the adaptive schedule", self.min_lr, self.max_lr),
+            ));
+        }
+        let p = &self.policy;
+        if p.arch == Arch::Lstm && p.rnn_hidden_size == 0 {
+            return Err(bad("ppo.policy.rnn_hidden_size", 0, "must be >= 1"));
+        }
+        for (key, dims) in [
+            ("ppo.policy.actor_hidden_dims", &p.actor_hidden_dims),
+            ("ppo.policy.critic_hidden_dims", &p.critic_hidden_dims),
+        ] {
+            if dims.contains(&0) {
+                return Err(bad(key, format!("{dims:?}"), "widths must be >= 1"));
+            }
+        }
+        check_pos("ppo.policy.init_noise_std", p.init_noise_std)?;
+        Ok(())
+    }
+
+    /// Checks what depends on the environment: the recurrent generator needs whole robots per
+    /// mini-batch, so the robot count must divide evenly.
+    pub fn validate_for(&self, num_envs: usize) -> Result<(), PpoError> {
+        self.validate()?;
+        if num_envs == 0 {
+            return Err(bad("num_envs", 0, "must be >= 1"));
+        }
+        if num_envs % self.num_mini_batches != 0 {
+            return Err(bad(
+                "ppo.num_mini_batches",
+                self.num_mini_batches,
+                &format!("must divide the number of environments ({num_envs})"),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,182 @@
+//! The actor-critic and the PPO loss as a burn autodiff graph, built from the flat parameters
+//! for one gradient step.
+
+use burn::tensor::{activation, Device, Int, Tensor, TensorData};
+
+use crate::config::PpoConfig;
+use crate::params::{ModelSpec, NetSpec};
+use crate::storage::MiniBatch;
+
+/// Parameter leaves of one gradient step.
+pub struct Graph {
+    pub device: Device,
+    leaves: Vec<Tensor<1>>,
+}
+
+pub fn tensor2(device: &Device, data: &[f32], rows: usize, cols: usize) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data.to_vec(), [rows, cols]), device)
+}
+
+pub fn tensor1(device: &Device, data: &[f32]) -> Tensor<1> {
+    Tensor::from_data(TensorData::new(data.to_vec(), [data.len()]), device)
+}
+
+pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.try_into_vec_as::<f32>().expect("f32 tensor")
+}
+
+impl Graph {
+    /// `device` should have autodiff enabled when gradients are wanted.
+    pub fn new(spec: &ModelSpec, params: &[f32], device: &Device, require_grad: bool) -> Self {
+        let leaves = spec
+            .params
+            .iter()
+            .map(|p| {
+                let t = tensor1(device, &params[p.offset..p.offset + p.len]);
+                if require_grad { t.require_grad() } else { t }
+            })
+            .collect();
+        Self { device: device.clone(), leaves }
+    }
+
+    fn vec(&self, idx: usize) -> Tensor<1> {
+        self.leaves[idx].clone()
+    }
+
+    fn mat(&self, spec: &ModelSpec, idx: usize) -> Tensor<2> {
+        let s = &spec.params[idx].shape;
+        self.leaves[idx].clone().reshape([s[0], s[1]])
+    }
+
+    /// Gradient of `loss` for every parameter, in the flat layout (zeros where unused).
+    pub fn gradients(&self, spec: &ModelSpec, loss: &Tensor<1>) -> Vec<f32> {
+        let grads = loss.backward();
+        let mut out = vec![0.0f32; spec.total];
+        for (p, leaf) in spec.params.iter().zip(&self.leaves) {
+            if let Some(g) = leaf.grad(&grads) {
+                out[p.offset..p.offset + p.len].copy_from_slice(&to_vec(g));
+            }
+        }
+        out
+    }
+
+    /// Runs a network over a time-major padded batch `x` of `t_len × n_seq` rows, starting from
+    /// `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`). Returns `[t_len·n_seq × output]`.
+    pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>) -> Tensor<2> {
+        let mut y = match &net.lstm {
+            None => x,
+            Some(l) => {
+                let hd = l.hidden;
+                let bias = (self.vec(l.b_ih) + self.vec(l.b_hh)).unsqueeze::<2>();
+                // The input projection does not depend on the recurrence: one big product
+                // instead of t_len small ones.
+                let xw = x.matmul(self.mat(spec, l.w_ih).transpose()) + bias;
+                let w_hh_t = self.mat(spec, l.w_hh).transpose();
+                let (mut h, mut c) = mem0.unwrap_or_else(|| {
+                    (Tensor::zeros([n_seq, hd], &self.device), Tensor::zeros([n_seq, hd], &self.device))
+                });
+                let mut outs = Vec::with_capacity(t_len);
+                for t in 0..t_len {
+                    let gates = xw.clone().narrow(0, t * n_seq, n_seq) + h.matmul(w_hh_t.clone());
+                    let i = activation::sigmoid(gates.clone().narrow(1, 0, hd));
+                    let f = activation::sigmoid(gates.clone().narrow(1, hd, hd));
+                    let g = gates.clone().narrow(1, 2 * hd, hd).tanh();
+                    let o = activation::sigmoid(gates.narrow(1, 3 * hd, hd));
+                    c = f * c + i * g;
+                    h = o * c.clone().tanh();
+                    outs.push(h.clone());
+                }
+                Tensor::cat(outs, 0)
+            }
+        };
+        let last = net.layers.len() - 1;
+        for (k, lin) in net.layers.iter().enumerate() {
+            y = y.matmul(self.mat(spec, lin.weight).transpose()) + self.vec(lin.bias).unsqueeze::<2>();
+            if k < last {
+                y = activation::elu(y, 1.0);
+            }
+        }
+        y
+    }
+
+    pub fn std(&self, spec: &ModelSpec) -> Tensor<1> {
+        self.vec(spec.std)
+    }
+}
+
+/// Loss of one mini-batch and what the update reports about it.
+pub struct Loss {
+    pub total: Tensor<1>,
+    pub surrogate: f32,
+    pub value: f32,
+    pub entropy: f32,
+    /// New action means `[n × A]` (row order of the mini-batch), for the KL estimate.
+    pub mu: Vec<f32>,
+    pub sigma: Vec<f32>,
+}
+
+fn mem(device: &Device, m: &Option<(Vec<f32>, Vec<f32>)>, n: usize) -> Option<(Tensor<2>, Tensor<2>)> {
+    m.as_ref().map(|(h, c)| {
+        let hd = h.len() / n;
+        (tensor2(device, h, n, hd), tensor2(device, c, n, hd))
+    })
+}
+
+/// rsl_rl's PPO loss: clipped surrogate + value_coef · (clipped) value loss − entropy_coef · entropy.
+pub fn ppo_loss(g: &Graph, spec: &ModelSpec, mb: &MiniBatch, cfg: &PpoConfig) -> Loss {
+    let dev = &g.device;
+    let d = &spec.dims;
+    let n = mb.len();
+    let rows_total = mb.t_len * mb.n_seq;
+    let rows: Tensor<1, Int> = Tensor::from_data(TensorData::new(mb.rows.clone(), [n]), dev);
+
+    let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
+    let mu = g
+        .net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq))
+        .select(0, rows.clone());
+    let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
+    let value = g
+        .net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq))
+        .select(0, rows)
+        .reshape([n]);
+
+    let std = g.std(spec);
+    let std2 = std.clone().unsqueeze::<2>();
+    let actions = tensor2(dev, &mb.actions, n, d.num_actions);
+    let half_log_2pi = 0.5 * (2.0 * std::f32::consts::PI).ln();
+    let z = (actions - mu.clone()) / std2.clone();
+    let log_prob = (z.square().mul_scalar(-0.5) - std2.log())
+        .sum_dim(1)
+        .reshape([n])
+        .sub_scalar(half_log_2pi * d.num_actions as f32);
+    // Entropy of a diagonal Gaussian is state independent: its batch mean is the sum below.
+    let entropy = std.clone().log().add_scalar(0.5 + half_log_2pi).sum();
+
+    let old_logp = tensor1(dev, &mb.old_log_prob);
+    let adv = tensor1(dev, &mb.advantages);
+    let ratio = (log_prob - old_logp).exp();
+    let surr = -(adv.clone() * ratio.clone());
+    let surr_clipped = -(adv * ratio.clamp(1.0 - cfg.clip_param, 1.0 + cfg.clip_param));
+    let surrogate = surr.max_pair(surr_clipped).mean();
+
+    let returns = tensor1(dev, &mb.returns);
+    let value_loss = if cfg.use_clipped_value_loss {
+        let target = tensor1(dev, &mb.values);
+        let clipped = target.clone() + (value.clone() - target).clamp(-cfg.clip_param, cfg.clip_param);
+        let l1 = (value - returns.clone()).square();
+        let l2 = (clipped - returns).square();
+        l1.max_pair(l2).mean()
+    } else {
+        (value - returns).square().mean()
+    };
+
+    let total = surrogate.clone() + value_loss.clone().mul_scalar(cfg.value_loss_coef) - entropy.clone().mul_scalar(cfg.entropy_coef);
+    Loss {
+        total,
+        surrogate: to_vec(surrogate.detach())[0],
+        value: to_vec(value_loss.detach())[0],
+        entropy: to_vec(entropy.detach())[0],
+        mu: to_vec(mu.detach()),
+        sigma: to_vec(std.detach()),
+    }
+}

@@ -1,0 +1,41 @@
+//! afrl's recurrent PPO learner, with rsl_rl's semantics (see `docs/learner.md`).
+//!
+//! - [`config`]: `PpoConfig` (defaults = the G1 facts sheet) and its validation.
+//! - [`params`]: the actor-critic's flat parameters under PyTorch names.
+//! - [`graph`]: the burn autodiff forward and the PPO loss.
+//! - [`inference`]: plain-Rust forward for rollouts.
+//! - [`storage`]: rollout buffers, GAE, padded recurrent mini-batches.
+//! - [`ppo`]: Adam, gradient clipping, adaptive learning rate, the update loop.
+//! - [`runner`]: the `VecEnv` trait and the `Learner`.
+//! - [`checkpoint`]: save / resume / export.
+//! - [`bench`]: the learner benchmark behind `afrl bench learner`.
+//! - [`envs`]: a tiny vectorised control task used to prove learning.
+
+pub mod bench;
+pub mod checkpoint;
+pub mod config;
+pub mod envs;
+pub mod graph;
+pub mod inference;
+mod linalg;
+pub mod params;
+pub mod ppo;
+pub mod runner;
+pub mod storage;
+
+pub use bench::{bench_learner, BenchResult};
+pub use config::{Arch, PolicyConfig, PpoConfig, Schedule};
+pub use params::{Dims, ModelSpec};
+pub use runner::{IterationStats, Learner, Observations, StepResult, VecEnv};
+
+#[derive(Debug, thiserror::Error)]
+pub enum PpoError {
+    #[error("invalid config: {key} = {value}: {reason}")]
+    Config { key: String, value: String, reason: String },
+    #[error("environment: {0}")]
+    Env(String),
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    #[error("training diverged: {0}")]
+    NonFinite(String),
+}

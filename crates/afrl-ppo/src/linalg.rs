@@ -1,0 +1,41 @@
+//! Row-major matrix products on top of the `gemm` crate (the kernel burn-flex itself uses).
+
+/// `dst[m×n] (+)= op(a)[m×k] · op(b)[k×n]`, all row-major; `ta`/`tb` read `a` as `[k×m]` /
+/// `b` as `[n×k]` (i.e. multiply by the transpose without copying).
+#[allow(clippy::too_many_arguments)]
+pub fn matmul(dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize, ta: bool, tb: bool, accumulate: bool) {
+    assert!(dst.len() >= m * n && a.len() >= m * k && b.len() >= k * n, "matmul: buffer too small");
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            dst[..m * n].fill(0.0);
+        }
+        return;
+    }
+    let (a_rs, a_cs) = if ta { (1, m as isize) } else { (k as isize, 1) };
+    let (b_rs, b_cs) = if tb { (1, k as isize) } else { (n as isize, 1) };
+    // Small products lose more to thread hand-off than they gain.
+    let par = if m * n * k >= 1 << 18 { gemm::Parallelism::Rayon(0) } else { gemm::Parallelism::None };
+    // SAFETY: the asserts above bound every index the strides can reach.
+    unsafe {
+        gemm::gemm(
+            m, n, k,
+            dst.as_mut_ptr(), 1, n as isize, accumulate,
+            a.as_ptr(), a_cs, a_rs,
+            b.as_ptr(), b_cs, b_rs,
+            1.0, 1.0, false, false, false, par,
+        );
+    }
+}
+
+#[inline]
+pub fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+#[inline]
+pub fn elu(x: f32) -> f32 {
+    if x > 0.0 { x } else { x.exp_m1() }
+}

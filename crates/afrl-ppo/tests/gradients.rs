@@ -1,0 +1,82 @@
+//! The burn graph's loss gradient against central finite differences of the same loss.
+mod common;
+
+use afrl_ppo::graph::{ppo_loss, Graph};
+use afrl_ppo::{Arch, ModelSpec, PpoConfig};
+use burn::tensor::Device;
+use common::*;
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+fn check(arch: Arch) {
+    let spec = ModelSpec::new(DIMS, &tiny_policy(arch)).unwrap();
+    let mut rng = Pcg64::seed_from_u64(3);
+    let params = spec.init(&mut rng);
+    let storage = filled_storage(&spec, &params, 6, 4, 11);
+    let mb = if arch == Arch::Lstm { storage.recurrent_batch(0..4) } else { storage.flat_batch(&(0..24).collect::<Vec<_>>()) };
+    // A wide clip range keeps the surrogate and value terms away from their kinks, where
+    // finite differences are meaningless; the clipping itself is covered by `clipping_zeroes_gradient`.
+    let cfg = PpoConfig { clip_param: 0.9, ..PpoConfig::default() };
+    let ad = Device::flex().autodiff();
+    let plain = Device::flex();
+    let g = Graph::new(&spec, &params, &ad, true);
+    let grads = g.gradients(&spec, &ppo_loss(&g, &spec, &mb, &cfg).total);
+    let loss_at = |p: &[f32]| -> f64 {
+        let g = Graph::new(&spec, p, &plain, false);
+        afrl_ppo::graph::to_vec(ppo_loss(&g, &spec, &mb, &cfg).total)[0] as f64
+    };
+    let eps = 2e-3f32;
+    let mut worst = 0.0f64;
+    let mut nonzero = 0;
+    for i in 0..spec.total {
+        let mut p = params.clone();
+        p[i] += eps;
+        let up = loss_at(&p);
+        p[i] -= 2.0 * eps;
+        let down = loss_at(&p);
+        let fd = (up - down) / (2.0 * eps as f64);
+        let an = grads[i] as f64;
+        let err = (fd - an).abs() / (1e-2 + an.abs().max(fd.abs()));
+        if an.abs() > 1e-4 {
+            nonzero += 1;
+        }
+        assert!(err < 2e-2, "{arch:?} param {i} ({}): autodiff {an} vs finite differences {fd}", spec.params.iter().find(|s| (s.offset..s.offset + s.len).contains(&i)).unwrap().name);
+        worst = worst.max(err);
+    }
+    assert!(nonzero > spec.total / 2, "most gradients should be non-zero ({nonzero} of {})", spec.total);
+    eprintln!("{arch:?}: {} parameters, worst relative error {worst:.2e}", spec.total);
+}
+
+#[test]
+fn lstm_loss_gradient_matches_finite_differences() {
+    check(Arch::Lstm);
+}
+
+#[test]
+fn mlp_loss_gradient_matches_finite_differences() {
+    check(Arch::Mlp);
+}
+
+/// Where the ratio leaves [1-ε, 1+ε] in the direction that favours the policy, the surrogate
+/// stops pushing: only the value and entropy terms move the actor then.
+#[test]
+fn clipping_zeroes_gradient() {
+    let spec = ModelSpec::new(DIMS, &tiny_policy(Arch::Mlp)).unwrap();
+    let mut rng = Pcg64::seed_from_u64(5);
+    let params = spec.init(&mut rng);
+    let mut storage = filled_storage(&spec, &params, 4, 2, 1);
+    // Old log-probs far below the new ones with positive advantages: every ratio ≫ 1 + ε.
+    storage.log_prob.iter_mut().for_each(|l| *l = -50.0);
+    storage.advantages.iter_mut().for_each(|a| *a = 1.0);
+    let mb = storage.flat_batch(&(0..8).collect::<Vec<_>>());
+    let cfg = PpoConfig { entropy_coef: 0.0, ..PpoConfig::default() };
+    let ad = Device::flex().autodiff();
+    let g = Graph::new(&spec, &params, &ad, true);
+    let grads = g.gradients(&spec, &ppo_loss(&g, &spec, &mb, &cfg).total);
+    for &i in &spec.actor_param_indices() {
+        let s = spec.slice(&grads, i);
+        assert!(s.iter().all(|&x| x == 0.0), "{} should get no gradient when clipped: {s:?}", spec.params[i].name);
+    }
+    let critic_w = spec.slice(&grads, spec.critic.layers[0].weight);
+    assert!(critic_w.iter().any(|&x| x != 0.0), "the value loss still trains the critic");
+}

@@ -1,0 +1,56 @@
+//! The learner actually learns: an LSTM policy on the point-mass task (the actor sees no
+//! velocity, so it must use its memory to stop on the goal).
+use afrl_ppo::envs::PointMass;
+use afrl_ppo::{Learner, PolicyConfig, PpoConfig, VecEnv};
+
+const ENVS: usize = 64;
+const EPISODE: u32 = 50;
+
+fn config() -> PpoConfig {
+    PpoConfig {
+        num_steps_per_env: 25,
+        seed: 4,
+        policy: PolicyConfig { rnn_hidden_size: 32, actor_hidden_dims: vec![32], critic_hidden_dims: vec![32], init_noise_std: 0.8, ..PolicyConfig::default() },
+        ..PpoConfig::default()
+    }
+}
+
+/// Mean return of complete evaluation episodes with the deterministic (mean) action.
+fn evaluate(l: &Learner) -> f32 {
+    let mut env = PointMass::new(256, EPISODE, 99);
+    let mut o = env.reset();
+    let mut mem = l.spec.actor.lstm.as_ref().map(|h| afrl_ppo::inference::Memory::zeros(256, h.hidden));
+    let mut total = vec![0.0f32; 256];
+    let mut alive = vec![true; 256];
+    for _ in 0..EPISODE {
+        let a = l.act_inference(&o.obs, mem.as_mut());
+        let s = env.step(&a);
+        for e in 0..256 {
+            if alive[e] {
+                total[e] += s.rewards[e];
+                alive[e] = !s.dones[e];
+            }
+        }
+        o.obs = s.obs;
+    }
+    total.iter().sum::<f32>() / 256.0
+}
+
+#[test]
+fn lstm_ppo_learns_point_mass() {
+    let mut env = PointMass::new(ENVS, EPISODE, 1);
+    let mut l = Learner::for_env(config(), &env).unwrap();
+    let untrained = evaluate(&l);
+    for i in 0..120 {
+        let s = l.iterate(&mut env).unwrap();
+        if i % 10 == 0 {
+            eprintln!("it {} ret {:?} len {:?} vloss {:.3} kl {:.4} lr {:.2e} std {:.3} collect {:.3}s update {:.3}s", s.iteration, s.mean_episode_return, s.mean_episode_length, s.update.value_loss, s.update.kl, s.update.learning_rate, s.mean_std, s.collect_seconds, s.update_seconds);
+        }
+    }
+    let trained = evaluate(&l);
+    eprintln!("untrained {untrained:.2} trained {trained:.2}");
+    // A policy that stops where it starts scores about -60 and the untrained one about -70;
+    // reaching the goal from ~1.2 m at 2 m/s² and stopping on it scores about -7.
+    assert!(untrained < -40.0, "untrained return {untrained} is suspiciously good");
+    assert!(trained > -12.0, "trained return {trained} (untrained {untrained}): the task was not learned");
+}

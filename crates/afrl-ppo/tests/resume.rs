@@ -1,0 +1,90 @@
+//! Checkpoints resume exactly, are written atomically, and export the actor under rsl_rl names.
+use afrl_ppo::envs::PointMass;
+use afrl_ppo::{IterationStats, Learner, PolicyConfig, PpoConfig};
+use safetensors::SafeTensors;
+
+fn config() -> PpoConfig {
+    PpoConfig {
+        num_steps_per_env: 16,
+        seed: 21,
+        policy: PolicyConfig { rnn_hidden_size: 16, actor_hidden_dims: vec![16], critic_hidden_dims: vec![16], ..PolicyConfig::default() },
+        ..PpoConfig::default()
+    }
+}
+
+fn key(s: &IterationStats) -> String {
+    // everything but the timings
+    format!("{} {:?} {:?} {:?} {} {:?} {}", s.iteration, s.update, s.mean_episode_return, s.mean_episode_length, s.mean_std, s.extras, s.mean_step_reward)
+}
+
+#[test]
+fn resume_reproduces_straight_run() {
+    let dir = std::env::temp_dir().join(format!("afrl-ppo-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ckpt = dir.join("model_2.safetensors");
+
+    let mut env = PointMass::new(32, 40, 5);
+    let mut straight = Learner::for_env(config(), &env).unwrap();
+    let a: Vec<String> = (0..4).map(|_| key(&straight.iterate(&mut env).unwrap())).collect();
+
+    let mut env = PointMass::new(32, 40, 5);
+    let mut first = Learner::for_env(config(), &env).unwrap();
+    let mut b: Vec<String> = (0..2).map(|_| key(&first.iterate(&mut env).unwrap())).collect();
+    first.save_checkpoint(&ckpt, Some(&env)).unwrap();
+    drop(first);
+
+    // a fresh process would start from a different environment and learner
+    let mut env = PointMass::new(32, 40, 12345);
+    let mut resumed = Learner::for_env(PpoConfig { seed: 999, ..config() }, &env).unwrap();
+    resumed.load_checkpoint(&ckpt, Some(&mut env)).unwrap();
+    assert_eq!(resumed.iteration, 2);
+    b.extend((0..2).map(|_| key(&resumed.iterate(&mut env).unwrap())));
+    assert_eq!(a, b, "straight vs save/load at 2");
+    assert_eq!(straight.params, resumed.params);
+    assert_eq!(straight.adam, resumed.adam);
+    assert!(a[0] != a[3], "statistics should change across iterations");
+
+    // no temp files left behind
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    assert_eq!(names, vec!["model_2.safetensors".to_string()]);
+
+    // weights only (--init-from): same policy, fresh optimizer
+    let env = PointMass::new(32, 40, 5);
+    let mut init = Learner::for_env(config(), &env).unwrap();
+    let before = init.params.clone();
+    init.load_weights(&ckpt).unwrap();
+    assert_ne!(before, init.params);
+    assert_eq!(init.adam.step, 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn export_has_rsl_rl_actor_layout() {
+    let dir = std::env::temp_dir().join(format!("afrl-ppo-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("policy.safetensors");
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let l = Learner::new(PpoConfig::default(), dims, 4).unwrap();
+    l.export_actor(&path).unwrap();
+    let buf = std::fs::read(&path).unwrap();
+    let st = SafeTensors::deserialize(&buf).unwrap();
+    let mut names: Vec<(String, Vec<usize>)> = st.tensors().into_iter().map(|(n, t)| (n, t.shape().to_vec())).collect();
+    names.sort();
+    let want = [
+        ("actor.0.bias", vec![32]),
+        ("actor.0.weight", vec![32, 64]),
+        ("actor.2.bias", vec![12]),
+        ("actor.2.weight", vec![12, 32]),
+        ("memory.bias_hh_l0", vec![256]),
+        ("memory.bias_ih_l0", vec![256]),
+        ("memory.weight_hh_l0", vec![256, 64]),
+        ("memory.weight_ih_l0", vec![256, 47]),
+        ("std", vec![12]),
+    ];
+    let want: Vec<(String, Vec<usize>)> = want.iter().map(|(n, s)| (n.to_string(), s.clone())).collect();
+    assert_eq!(names, want);
+    let w = st.tensor("actor.2.weight").unwrap();
+    let got: Vec<f32> = w.data().chunks(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+    assert_eq!(got, l.spec.slice(&l.params, l.spec.actor.layers[1].weight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
