@@ -74,7 +74,7 @@ pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoEr
     s.compute_returns(&last, l.cfg.gamma, l.cfg.lam);
 
     let t1 = Instant::now();
-    update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, &mut rng)?;
+    update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
     let update_seconds = t1.elapsed().as_secs_f64();
     Ok(BenchResult { robots: num_envs, steps, threads: rayon::current_num_threads(), update_seconds, inference_seconds_per_iteration })
 }

@@ -1,16 +1,39 @@
 //! The actor-critic and the PPO loss as a burn autodiff graph, built from the flat parameters
 //! for one gradient step.
 
+use std::cell::RefCell;
+
 use burn::tensor::{activation, Device, Int, Tensor, TensorData};
 
 use crate::config::PpoConfig;
-use crate::params::{ModelSpec, NetSpec};
+use crate::lstm;
+use crate::params::{LstmSpec, ModelSpec, NetSpec};
 use crate::storage::MiniBatch;
+
+/// How the LSTM enters the graph.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LstmImpl {
+    /// Composed from burn tensor ops; burn differentiates it. Runs on any backend.
+    Burn,
+    /// The fused CPU kernel of [`lstm`]; its output enters burn as a leaf and its weight
+    /// gradients come from its own backward.
+    Fused,
+}
+
+struct FusedRun {
+    lstm: LstmSpec,
+    tape: lstm::LstmTape,
+    x: Vec<f32>,
+    out: Tensor<2>,
+}
 
 /// Parameter leaves of one gradient step.
 pub struct Graph {
     pub device: Device,
+    pub lstm_impl: LstmImpl,
+    params: Vec<f32>,
     leaves: Vec<Tensor<1>>,
+    fused: RefCell<Vec<FusedRun>>,
 }
 
 pub fn tensor2(device: &Device, data: &[f32], rows: usize, cols: usize) -> Tensor<2> {
@@ -28,6 +51,10 @@ pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 impl Graph {
     /// `device` should have autodiff enabled when gradients are wanted.
     pub fn new(spec: &ModelSpec, params: &[f32], device: &Device, require_grad: bool) -> Self {
+        Self::with_lstm(spec, params, device, require_grad, LstmImpl::Burn)
+    }
+
+    pub fn with_lstm(spec: &ModelSpec, params: &[f32], device: &Device, require_grad: bool, lstm_impl: LstmImpl) -> Self {
         let leaves = spec
             .params
             .iter()
@@ -36,7 +63,7 @@ impl Graph {
                 if require_grad { t.require_grad() } else { t }
             })
             .collect();
-        Self { device: device.clone(), leaves }
+        Self { device: device.clone(), lstm_impl, params: params.to_vec(), leaves, fused: RefCell::new(Vec::new()) }
     }
 
     fn vec(&self, idx: usize) -> Tensor<1> {
@@ -57,6 +84,11 @@ impl Graph {
                 out[p.offset..p.offset + p.len].copy_from_slice(&to_vec(g));
             }
         }
+        for run in self.fused.borrow().iter() {
+            if let Some(d_out) = run.out.grad(&grads) {
+                lstm::backward(spec, &self.params, &run.lstm, &run.tape, &run.x, &to_vec(d_out), &mut out);
+            }
+        }
         out
     }
 
@@ -65,6 +97,20 @@ impl Graph {
     pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>) -> Tensor<2> {
         let mut y = match &net.lstm {
             None => x,
+            Some(l) if self.lstm_impl == LstmImpl::Fused => {
+                let xv = to_vec(x);
+                let (h0, c0) = match mem0 {
+                    Some((h, c)) => (Some(to_vec(h)), Some(to_vec(c))),
+                    None => (None, None),
+                };
+                let tape = lstm::forward(spec, &self.params, l, &xv, t_len, n_seq, h0.as_deref(), c0.as_deref());
+                let mut out = tensor2(&self.device, tape.output(), t_len * n_seq, l.hidden);
+                if self.device.is_autodiff() {
+                    out = out.require_grad();
+                }
+                self.fused.borrow_mut().push(FusedRun { lstm: l.clone(), tape, x: xv, out: out.clone() });
+                out
+            }
             Some(l) => {
                 let hd = l.hidden;
                 let bias = (self.vec(l.b_ih) + self.vec(l.b_hh)).unsqueeze::<2>();

@@ -4,6 +4,7 @@
 //! - [`params`]: the actor-critic's flat parameters under PyTorch names.
 //! - [`graph`]: the burn autodiff forward and the PPO loss.
 //! - [`inference`]: plain-Rust forward for rollouts.
+//! - [`lstm`]: fused CPU LSTM forward/backward used by the training graph.
 //! - [`storage`]: rollout buffers, GAE, padded recurrent mini-batches.
 //! - [`ppo`]: Adam, gradient clipping, adaptive learning rate, the update loop.
 //! - [`runner`]: the `VecEnv` trait and the `Learner`.
@@ -18,6 +19,7 @@ pub mod envs;
 pub mod graph;
 pub mod inference;
 mod linalg;
+pub mod lstm;
 pub mod params;
 pub mod ppo;
 pub mod runner;

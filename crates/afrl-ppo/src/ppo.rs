@@ -5,7 +5,7 @@ use burn::tensor::Device;
 use rand::Rng;
 
 use crate::config::{Arch, PpoConfig, Schedule};
-use crate::graph::{ppo_loss, Graph};
+use crate::graph::{ppo_loss, Graph, LstmImpl};
 use crate::params::ModelSpec;
 use crate::storage::{MiniBatch, Storage};
 use crate::PpoError;
@@ -91,8 +91,9 @@ pub struct UpdateStats {
 }
 
 /// One gradient step on one mini-batch; returns (surrogate, value, entropy, kl, grad norm).
-pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device) -> Result<[f32; 5], PpoError> {
-    let g = Graph::new(spec, params, device, true);
+#[allow(clippy::too_many_arguments)]
+pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl) -> Result<[f32; 5], PpoError> {
+    let g = Graph::with_lstm(spec, params, device, true, lstm_impl);
     let loss = ppo_loss(&g, spec, mb, cfg);
     let kl = mean_kl(&mb.old_mu, &mb.old_sigma, &loss.mu, &loss.sigma);
     if cfg.schedule == Schedule::Adaptive {
@@ -111,7 +112,8 @@ pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mu
 }
 
 /// The whole update on a filled storage (returns already computed).
-pub fn update(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, storage: &Storage, cfg: &PpoConfig, device: &Device, rng: &mut impl Rng) -> Result<UpdateStats, PpoError> {
+#[allow(clippy::too_many_arguments)]
+pub fn update(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, storage: &Storage, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, rng: &mut impl Rng) -> Result<UpdateStats, PpoError> {
     let recurrent = spec.arch == Arch::Lstm;
     // Recurrent batches are the same every epoch (fixed env groups, as rsl_rl): build them once.
     let fixed = recurrent.then(|| storage.epoch_batches(true, cfg.num_mini_batches, rng));
@@ -127,7 +129,7 @@ pub fn update(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f3
             }
         };
         for mb in batches {
-            let r = train_step(spec, params, adam, lr, mb, cfg, device)?;
+            let r = train_step(spec, params, adam, lr, mb, cfg, device, lstm_impl)?;
             for (s, v) in sums.iter_mut().zip(r) {
                 *s += v as f64;
             }

@@ -8,6 +8,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
 use crate::config::{Arch, PpoConfig};
+use crate::graph::LstmImpl;
 use crate::inference::{net_step, Memory};
 use crate::params::{Dims, ModelSpec};
 use crate::ppo::{update, Adam, UpdateStats};
@@ -99,10 +100,16 @@ pub struct Learner {
     pub rollout: Option<RolloutState>,
     pub storage: Storage,
     pub device: Device,
+    /// Fused CPU kernel by default; the burn-composed LSTM where the graph runs on a GPU.
+    pub lstm_impl: LstmImpl,
 }
 
 /// The autodiff device of the learner: burn's pure-Rust CPU backend, or CUDA with `--features cuda`.
-pub fn default_device() -> Device {
+pub fn default_device() -> (Device, LstmImpl) {
+    (default_autodiff_device(), if cfg!(feature = "cuda") { LstmImpl::Burn } else { LstmImpl::Fused })
+}
+
+fn default_autodiff_device() -> Device {
     #[cfg(feature = "cuda")]
     {
         Device::cuda(0).autodiff()
@@ -120,14 +127,16 @@ impl Learner {
         let mut rng = Pcg64::seed_from_u64(cfg.seed);
         let params = spec.init(&mut rng);
         let storage = Storage::new(cfg.num_steps_per_env, num_envs, dims.num_obs, dims.num_critic_obs, dims.num_actions);
+        let (device, lstm_impl) = default_device();
         Ok(Self {
+            device,
+            lstm_impl,
             adam: Adam::new(spec.total),
             learning_rate: cfg.learning_rate,
             iteration: 0,
             rng,
             rollout: None,
             storage,
-            device: default_device(),
             params,
             spec,
             num_envs,
@@ -256,7 +265,7 @@ impl Learner {
         let collect_seconds = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let upd = update(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, &self.storage, &self.cfg, &self.device, &mut self.rng)?;
+        let upd = update(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, &self.storage, &self.cfg, &self.device, self.lstm_impl, &mut self.rng)?;
         let update_seconds = t1.elapsed().as_secs_f64();
         self.rollout = Some(ro);
         self.iteration += 1;

@@ -1,14 +1,14 @@
 //! The burn graph's loss gradient against central finite differences of the same loss.
 mod common;
 
-use afrl_ppo::graph::{ppo_loss, Graph};
+use afrl_ppo::graph::{ppo_loss, Graph, LstmImpl};
 use afrl_ppo::{Arch, ModelSpec, PpoConfig};
 use burn::tensor::Device;
 use common::*;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-fn check(arch: Arch) {
+fn check(arch: Arch, imp: LstmImpl) {
     let spec = ModelSpec::new(DIMS, &tiny_policy(arch)).unwrap();
     let mut rng = Pcg64::seed_from_u64(3);
     let params = spec.init(&mut rng);
@@ -19,10 +19,10 @@ fn check(arch: Arch) {
     let cfg = PpoConfig { clip_param: 0.9, ..PpoConfig::default() };
     let ad = Device::flex().autodiff();
     let plain = Device::flex();
-    let g = Graph::new(&spec, &params, &ad, true);
+    let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
     let grads = g.gradients(&spec, &ppo_loss(&g, &spec, &mb, &cfg).total);
     let loss_at = |p: &[f32]| -> f64 {
-        let g = Graph::new(&spec, p, &plain, false);
+        let g = Graph::with_lstm(&spec, p, &plain, false, imp);
         afrl_ppo::graph::to_vec(ppo_loss(&g, &spec, &mb, &cfg).total)[0] as f64
     };
     let eps = 2e-3f32;
@@ -40,21 +40,54 @@ fn check(arch: Arch) {
         if an.abs() > 1e-4 {
             nonzero += 1;
         }
-        assert!(err < 2e-2, "{arch:?} param {i} ({}): autodiff {an} vs finite differences {fd}", spec.params.iter().find(|s| (s.offset..s.offset + s.len).contains(&i)).unwrap().name);
+        assert!(err < 2e-2, "{arch:?} {imp:?} param {i} ({}): autodiff {an} vs finite differences {fd}", spec.params.iter().find(|s| (s.offset..s.offset + s.len).contains(&i)).unwrap().name);
         worst = worst.max(err);
     }
     assert!(nonzero > spec.total / 2, "most gradients should be non-zero ({nonzero} of {})", spec.total);
-    eprintln!("{arch:?}: {} parameters, worst relative error {worst:.2e}", spec.total);
+    eprintln!("{arch:?} {imp:?}: {} parameters, worst relative error {worst:.2e}", spec.total);
 }
 
 #[test]
 fn lstm_loss_gradient_matches_finite_differences() {
-    check(Arch::Lstm);
+    check(Arch::Lstm, LstmImpl::Burn);
+}
+
+#[test]
+fn fused_lstm_loss_gradient_matches_finite_differences() {
+    check(Arch::Lstm, LstmImpl::Fused);
 }
 
 #[test]
 fn mlp_loss_gradient_matches_finite_differences() {
-    check(Arch::Mlp);
+    check(Arch::Mlp, LstmImpl::Burn);
+}
+
+/// The fused kernel and the burn-composed LSTM agree on loss and every gradient at G1 sizes.
+#[test]
+fn fused_lstm_equals_burn_lstm() {
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let mut rng = Pcg64::seed_from_u64(8);
+    let params = spec.init(&mut rng);
+    let storage = filled_storage(&spec, &params, 24, 16, 4);
+    let mb = storage.recurrent_batch(4..12);
+    let cfg = PpoConfig::default();
+    let ad = Device::flex().autodiff();
+    let run = |imp| {
+        let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
+        let l = ppo_loss(&g, &spec, &mb, &cfg);
+        (l.surrogate, l.value, l.mu.clone(), g.gradients(&spec, &l.total))
+    };
+    let (s1, v1, mu1, g1) = run(LstmImpl::Burn);
+    let (s2, v2, mu2, g2) = run(LstmImpl::Fused);
+    assert!((s1 - s2).abs() < 1e-5 && (v1 - v2).abs() < 1e-5 * (1.0 + v1.abs()), "losses {s1} {v1} vs {s2} {v2}");
+    for (a, b) in mu1.iter().zip(&mu2) {
+        assert!((a - b).abs() < 1e-5, "mu {a} vs {b}");
+    }
+    let scale = g1.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    for (i, (a, b)) in g1.iter().zip(&g2).enumerate() {
+        assert!((a - b).abs() <= 1e-4 * scale, "grad {i}: burn {a} vs fused {b} (max {scale})");
+    }
 }
 
 /// Where the ratio leaves [1-ε, 1+ε] in the direction that favours the policy, the surrogate
