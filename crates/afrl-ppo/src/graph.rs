@@ -6,23 +6,24 @@ use std::cell::RefCell;
 use burn::tensor::{activation, Device, Int, Tensor, TensorData};
 
 use crate::config::PpoConfig;
-use crate::lstm;
-use crate::params::{LstmSpec, ModelSpec, NetSpec};
+use crate::fused;
+use crate::params::{ModelSpec, NetSpec};
 use crate::storage::MiniBatch;
 
-/// How the LSTM enters the graph.
+/// How the networks enter the graph.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LstmImpl {
-    /// Composed from burn tensor ops; burn differentiates it. Runs on any backend.
+    /// Composed from burn tensor ops; burn differentiates everything. Runs on any backend.
     Burn,
-    /// The fused CPU kernel of [`lstm`]; its output enters burn as a leaf and its weight
-    /// gradients come from its own backward.
+    /// Actor and critic (LSTM + MLP head) as the fused CPU kernels of [`fused`]; their outputs
+    /// enter burn as leaves, burn differentiates the PPO loss down to them, and the kernels'
+    /// own backward produces the weight gradients.
     Fused,
 }
 
 struct FusedRun {
-    lstm: LstmSpec,
-    tape: lstm::LstmTape,
+    net: NetSpec,
+    tape: fused::NetTape,
     x: Vec<f32>,
     out: Tensor<2>,
 }
@@ -86,7 +87,7 @@ impl Graph {
         }
         for run in self.fused.borrow().iter() {
             if let Some(d_out) = run.out.grad(&grads) {
-                lstm::backward(spec, &self.params, &run.lstm, &run.tape, &run.x, &to_vec(d_out), &mut out);
+                fused::backward(spec, &self.params, &run.net, &run.tape, &run.x, &to_vec(d_out), &mut out);
             }
         }
         out
@@ -95,22 +96,22 @@ impl Graph {
     /// Runs a network over a time-major padded batch `x` of `t_len × n_seq` rows, starting from
     /// `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`). Returns `[t_len·n_seq × output]`.
     pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>) -> Tensor<2> {
+        if self.lstm_impl == LstmImpl::Fused {
+            let xv = to_vec(x);
+            let (h0, c0) = match mem0 {
+                Some((h, c)) => (Some(to_vec(h)), Some(to_vec(c))),
+                None => (None, None),
+            };
+            let tape = fused::forward(spec, &self.params, net, &xv, t_len, n_seq, h0.as_deref(), c0.as_deref());
+            let mut out = tensor2(&self.device, &tape.out, t_len * n_seq, net.output);
+            if self.device.is_autodiff() {
+                out = out.require_grad();
+            }
+            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x: xv, out: out.clone() });
+            return out;
+        }
         let mut y = match &net.lstm {
             None => x,
-            Some(l) if self.lstm_impl == LstmImpl::Fused => {
-                let xv = to_vec(x);
-                let (h0, c0) = match mem0 {
-                    Some((h, c)) => (Some(to_vec(h)), Some(to_vec(c))),
-                    None => (None, None),
-                };
-                let tape = lstm::forward(spec, &self.params, l, &xv, t_len, n_seq, h0.as_deref(), c0.as_deref());
-                let mut out = tensor2(&self.device, tape.output(), t_len * n_seq, l.hidden);
-                if self.device.is_autodiff() {
-                    out = out.require_grad();
-                }
-                self.fused.borrow_mut().push(FusedRun { lstm: l.clone(), tape, x: xv, out: out.clone() });
-                out
-            }
             Some(l) => {
                 let hd = l.hidden;
                 let bias = (self.vec(l.b_ih) + self.vec(l.b_hh)).unsqueeze::<2>();

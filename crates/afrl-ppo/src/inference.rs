@@ -3,7 +3,8 @@
 
 use rayon::prelude::*;
 
-use crate::linalg::{elu, matmul, sigmoid};
+use crate::kernels::cell_forward;
+use crate::linalg::{elu, matmul};
 use crate::params::{LinearSpec, ModelSpec, NetSpec};
 
 /// Recurrent state of one network for every environment (`[n × hidden]` each).
@@ -62,20 +63,14 @@ pub fn lstm_step(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], n: usize
     }
     matmul(gates, x, spec.slice(p, l.w_ih), n, l.input, g4, false, true, true);
     matmul(gates, &mem.h, spec.slice(p, l.w_hh), n, hd, g4, false, true, true);
+    let c_prev = mem.c.clone();
+    let mut tc = vec![0.0f32; n * hd];
     gates
-        .par_chunks(g4)
-        .zip(mem.h.par_chunks_mut(hd))
-        .zip(mem.c.par_chunks_mut(hd))
-        .for_each(|((g, h), c)| {
-            for j in 0..hd {
-                let i = sigmoid(g[j]);
-                let f = sigmoid(g[hd + j]);
-                let gg = g[2 * hd + j].tanh();
-                let o = sigmoid(g[3 * hd + j]);
-                c[j] = f * c[j] + i * gg;
-                h[j] = o * c[j].tanh();
-            }
-        });
+        .par_chunks_mut(64 * g4)
+        .zip(mem.h.par_chunks_mut(64 * hd))
+        .zip(mem.c.par_chunks_mut(64 * hd).zip(c_prev.par_chunks(64 * hd)))
+        .zip(tc.par_chunks_mut(64 * hd))
+        .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, cp, c, h, tc, hd));
 }
 
 /// Network output for one time step of `n` environments (`mem` is required iff the net has an LSTM).

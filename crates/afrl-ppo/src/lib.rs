@@ -4,7 +4,8 @@
 //! - [`params`]: the actor-critic's flat parameters under PyTorch names.
 //! - [`graph`]: the burn autodiff forward and the PPO loss.
 //! - [`inference`]: plain-Rust forward for rollouts.
-//! - [`lstm`]: fused CPU LSTM forward/backward used by the training graph.
+//! - [`lstm`], [`fused`]: fused CPU LSTM / whole-network forward and backward used by the
+//!   training graph on CPUs.
 //! - [`storage`]: rollout buffers, GAE, padded recurrent mini-batches.
 //! - [`ppo`]: Adam, gradient clipping, adaptive learning rate, the update loop.
 //! - [`runner`]: the `VecEnv` trait and the `Learner`.
@@ -16,9 +17,11 @@ pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod envs;
+pub mod fused;
 pub mod graph;
 pub mod inference;
-mod linalg;
+mod kernels;
+pub mod linalg;
 pub mod lstm;
 pub mod params;
 pub mod ppo;

@@ -31,11 +31,44 @@ pub fn matmul(dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usiz
 }
 
 #[inline]
-pub fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
-}
-
-#[inline]
 pub fn elu(x: f32) -> f32 {
     if x > 0.0 { x } else { x.exp_m1() }
+}
+
+use std::sync::Mutex;
+
+/// Recycled large buffers. A PPO update allocates the same ~100 MB of activations for every
+/// mini-batch; fresh allocations come back as new pages from the kernel, and the page faults
+/// cost more than the arithmetic.
+static POOL: Mutex<Vec<Vec<f32>>> = Mutex::new(Vec::new());
+
+/// A buffer of `len` floats whose contents are unspecified (callers overwrite it fully).
+pub fn take(len: usize) -> Vec<f32> {
+    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    let best = pool.iter().enumerate().filter(|(_, v)| v.capacity() >= len).min_by_key(|(_, v)| v.capacity()).map(|(i, _)| i);
+    let mut v = match best {
+        Some(i) => pool.swap_remove(i),
+        None => Vec::with_capacity(len),
+    };
+    drop(pool);
+    v.truncate(len);
+    v.resize(len, 0.0);
+    v
+}
+
+pub fn take_zeroed(len: usize) -> Vec<f32> {
+    let mut v = take(len);
+    v.fill(0.0);
+    v
+}
+
+/// Returns a buffer to the pool.
+pub fn give(v: Vec<f32>) {
+    if v.capacity() < 4096 {
+        return;
+    }
+    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if pool.len() < 64 {
+        pool.push(v);
+    }
 }

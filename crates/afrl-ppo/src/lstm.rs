@@ -7,8 +7,12 @@
 
 use rayon::prelude::*;
 
-use crate::linalg::{matmul, sigmoid};
+use crate::kernels::{cell_backward, cell_forward};
+use crate::linalg::{give, matmul, take, take_zeroed};
 use crate::params::{LstmSpec, ModelSpec};
+
+/// Rows per parallel task of the element-wise cell loops.
+const ROWS: usize = 64;
 
 /// Forward activations of one sequence batch.
 pub struct LstmTape {
@@ -21,6 +25,8 @@ pub struct LstmTape {
     pub c: Vec<f32>,
     /// Activated gates (i, f, g, o) per step, `T·n·4·hidden`.
     pub gates: Vec<f32>,
+    /// tanh of the cell state per step, `T·n·hidden`.
+    pub tanh_c: Vec<f32>,
 }
 
 impl LstmTape {
@@ -36,15 +42,18 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
     let hd = l.hidden;
     let g4 = 4 * hd;
     let nh = n * hd;
-    let mut h = vec![0.0f32; (t_len + 1) * nh];
-    let mut c = vec![0.0f32; (t_len + 1) * nh];
-    if let Some(h0) = h0 {
-        h[..nh].copy_from_slice(h0);
+    let mut h = take((t_len + 1) * nh);
+    let mut c = take((t_len + 1) * nh);
+    match h0 {
+        Some(h0) => h[..nh].copy_from_slice(h0),
+        None => h[..nh].fill(0.0),
     }
-    if let Some(c0) = c0 {
-        c[..nh].copy_from_slice(c0);
+    match c0 {
+        Some(c0) => c[..nh].copy_from_slice(c0),
+        None => c[..nh].fill(0.0),
     }
-    let mut gates = vec![0.0f32; t_len * n * g4];
+    let mut gates = take(t_len * n * g4);
+    let mut tanh_c = take(t_len * nh);
     let (bi, bh) = (spec.slice(p, l.b_ih), spec.slice(p, l.b_hh));
     let bias: Vec<f32> = bi.iter().zip(bh).map(|(a, b)| a + b).collect();
     gates.par_chunks_mut(g4).for_each(|row| row.copy_from_slice(&bias));
@@ -56,25 +65,14 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
         let (h_prev, h_next) = h[t * nh..(t + 2) * nh].split_at_mut(nh);
         matmul(g, h_prev, w_hh, n, hd, g4, false, true, true);
         let (c_prev, c_next) = c[t * nh..(t + 2) * nh].split_at_mut(nh);
-        g.par_chunks_mut(g4)
-            .zip(h_next.par_chunks_mut(hd))
-            .zip(c_next.par_chunks_mut(hd).zip(c_prev.par_chunks(hd)))
-            .for_each(|((g, h), (c, cp))| {
-                for j in 0..hd {
-                    let i = sigmoid(g[j]);
-                    let f = sigmoid(g[hd + j]);
-                    let gg = g[2 * hd + j].tanh();
-                    let o = sigmoid(g[3 * hd + j]);
-                    g[j] = i;
-                    g[hd + j] = f;
-                    g[2 * hd + j] = gg;
-                    g[3 * hd + j] = o;
-                    c[j] = f * cp[j] + i * gg;
-                    h[j] = o * c[j].tanh();
-                }
-            });
+        let tc = &mut tanh_c[t * nh..(t + 1) * nh];
+        g.par_chunks_mut(ROWS * g4)
+            .zip(h_next.par_chunks_mut(ROWS * hd))
+            .zip(c_next.par_chunks_mut(ROWS * hd).zip(c_prev.par_chunks(ROWS * hd)))
+            .zip(tc.par_chunks_mut(ROWS * hd))
+            .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, cp, c, h, tc, hd));
     }
-    LstmTape { t_len, n, hidden: hd, h, c, gates }
+    LstmTape { t_len, n, hidden: hd, h, c, gates, tanh_c }
 }
 
 /// Backpropagation through time: adds dL/dW_ih, dL/dW_hh, dL/db_ih, dL/db_hh to `grads`
@@ -85,33 +83,21 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     let nh = n * hd;
     let w_hh = spec.slice(p, l.w_hh);
     // dL/d(pre-activation gates) of every step
-    let mut dg = vec![0.0f32; t_len * n * g4];
-    let mut dh_next = vec![0.0f32; nh];
-    let mut dc_next = vec![0.0f32; nh];
+    let mut dg = take(t_len * n * g4);
+    let mut dh_next = take_zeroed(nh);
+    let mut dc_next = take_zeroed(nh);
+    let mut dh = take(nh);
     for t in (0..t_len).rev() {
-        let gt = &tape.gates[t * n * g4..(t + 1) * n * g4];
+        let a = &tape.gates[t * n * g4..(t + 1) * n * g4];
         let c_prev = &tape.c[t * nh..(t + 1) * nh];
-        let c_t = &tape.c[(t + 1) * nh..(t + 2) * nh];
-        let dout = &d_out[t * nh..(t + 1) * nh];
+        let tc = &tape.tanh_c[t * nh..(t + 1) * nh];
+        dh.iter_mut().zip(&d_out[t * nh..(t + 1) * nh]).zip(&dh_next).for_each(|((d, o), r)| *d = o + r);
         let dgt = &mut dg[t * n * g4..(t + 1) * n * g4];
-        dgt.par_chunks_mut(g4)
-            .zip(dc_next.par_chunks_mut(hd))
-            .enumerate()
-            .for_each(|(r, (dgr, dcn))| {
-                let g = &gt[r * g4..(r + 1) * g4];
-                for j in 0..hd {
-                    let k = r * hd + j;
-                    let (i, f, gg, o) = (g[j], g[hd + j], g[2 * hd + j], g[3 * hd + j]);
-                    let tc = c_t[k].tanh();
-                    let dh = dout[k] + dh_next[k];
-                    let dc = dh * o * (1.0 - tc * tc) + dcn[j];
-                    dgr[j] = dc * gg * i * (1.0 - i);
-                    dgr[hd + j] = dc * c_prev[k] * f * (1.0 - f);
-                    dgr[2 * hd + j] = dc * i * (1.0 - gg * gg);
-                    dgr[3 * hd + j] = dh * tc * o * (1.0 - o);
-                    dcn[j] = dc * f;
-                }
-            });
+        dgt.par_chunks_mut(ROWS * g4)
+            .zip(dc_next.par_chunks_mut(ROWS * hd))
+            .zip(a.par_chunks(ROWS * g4).zip(c_prev.par_chunks(ROWS * hd)))
+            .zip(tc.par_chunks(ROWS * hd).zip(dh.par_chunks(ROWS * hd)))
+            .for_each(|(((dg, dc), (a, cp)), (tc, dh))| cell_backward(a, cp, tc, dh, dc, dg, hd));
         if t > 0 {
             matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
         }
@@ -137,5 +123,16 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     }
     for idx in [l.b_ih, l.b_hh] {
         grads[off(idx)].iter_mut().zip(&db).for_each(|(g, d)| *g += d);
+    }
+    for v in [dg, dh_next, dc_next, dh] {
+        give(v);
+    }
+}
+
+impl Drop for LstmTape {
+    fn drop(&mut self) {
+        for v in [&mut self.h, &mut self.c, &mut self.gates, &mut self.tanh_c] {
+            give(std::mem::take(v));
+        }
     }
 }
