@@ -22,8 +22,10 @@ pub struct BenchResult {
     pub robots: usize,
     pub steps: usize,
     pub threads: usize,
-    /// Wall time of one `update` (5 epochs × 4 mini-batches by default).
+    /// Wall time of one `update` (5 epochs × 4 mini-batches by default), in steady state.
     pub update_seconds: f64,
+    /// The same for the process's first update (buffers not yet allocated).
+    pub first_update_seconds: f64,
     /// Wall time of the actor and critic forward passes (plus action sampling) for `steps`
     /// steps of `robots` robots, i.e. the policy's share of one rollout.
     pub inference_seconds_per_iteration: f64,
@@ -73,8 +75,20 @@ pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoEr
     let last: Vec<f32> = (0..num_envs).map(|_| rng.random_range(0.0..1.0)).collect();
     s.compute_returns(&last, l.cfg.gamma, l.cfg.lam);
 
-    let t1 = Instant::now();
-    update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
-    let update_seconds = t1.elapsed().as_secs_f64();
-    Ok(BenchResult { robots: num_envs, steps, threads: rayon::current_num_threads(), update_seconds, inference_seconds_per_iteration })
+    // The first update of a process also pays for faulting in its activation buffers, which
+    // later iterations reuse; training runs thousands, so the second one is the figure.
+    let mut times = [0.0f64; 2];
+    for t in &mut times {
+        let t1 = Instant::now();
+        update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
+        *t = t1.elapsed().as_secs_f64();
+    }
+    Ok(BenchResult {
+        robots: num_envs,
+        steps,
+        threads: rayon::current_num_threads(),
+        update_seconds: times[1],
+        first_update_seconds: times[0],
+        inference_seconds_per_iteration,
+    })
 }

@@ -7,6 +7,7 @@ use burn::tensor::{activation, Device, Int, Tensor, TensorData};
 
 use crate::config::PpoConfig;
 use crate::fused;
+use crate::linalg::join_halves;
 use crate::params::{ModelSpec, NetSpec};
 use crate::storage::MiniBatch;
 
@@ -85,10 +86,24 @@ impl Graph {
                 out[p.offset..p.offset + p.len].copy_from_slice(&to_vec(g));
             }
         }
-        for run in self.fused.borrow().iter() {
-            if let Some(d_out) = run.out.grad(&grads) {
-                fused::backward(spec, &self.params, &run.net, &run.tape, &run.x, &to_vec(d_out), &mut out);
+        let runs = self.fused.borrow();
+        let items: Vec<(&NetSpec, &fused::NetTape, &[f32], Option<Vec<f32>>)> =
+            runs.iter().map(|r| (&r.net, &r.tape, r.x.as_slice(), r.out.grad(&grads).map(to_vec))).collect();
+        let params = &self.params;
+        let back = |k: usize| {
+            let mut g = vec![0.0f32; spec.total];
+            if let Some((net, tape, x, Some(d))) = items.get(k) {
+                fused::backward(spec, params, net, tape, x, d, &mut g);
             }
+            g
+        };
+        let mut k = 0;
+        while k < items.len() {
+            let (g1, g2) = if k + 1 < items.len() { join_halves(|| back(k), || back(k + 1)) } else { (back(k), vec![0.0; spec.total]) };
+            for ((o, a), b) in out.iter_mut().zip(&g1).zip(&g2) {
+                *o += a + b;
+            }
+            k += 2;
         }
         out
     }
@@ -146,6 +161,31 @@ impl Graph {
         y
     }
 
+    /// Actor and critic forward through the fused kernels at the same time (CPU path).
+    #[allow(clippy::too_many_arguments)]
+    fn fused_pair(&self, spec: &ModelSpec, t_len: usize, n_seq: usize, obs: &[f32], mem_a: &Option<(Vec<f32>, Vec<f32>)>, critic_obs: &[f32], mem_c: &Option<(Vec<f32>, Vec<f32>)>) -> (Tensor<2>, Tensor<2>) {
+        let p = &self.params;
+        let run = |net: &NetSpec, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>| {
+            let (h0, c0) = match m {
+                Some((h, c)) => (Some(h.as_slice()), Some(c.as_slice())),
+                None => (None, None),
+            };
+            fused::forward(spec, p, net, x, t_len, n_seq, h0, c0)
+        };
+        let (ta, tc) = join_halves(|| run(&spec.actor, obs, mem_a), || run(&spec.critic, critic_obs, mem_c));
+        let leaf = |net: &NetSpec, tape: fused::NetTape, x: &[f32]| {
+            let mut out = tensor2(&self.device, &tape.out, t_len * n_seq, net.output);
+            if self.device.is_autodiff() {
+                out = out.require_grad();
+            }
+            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x: x.to_vec(), out: out.clone() });
+            out
+        };
+        let a = leaf(&spec.actor, ta, obs);
+        let c = leaf(&spec.critic, tc, critic_obs);
+        (a, c)
+    }
+
     pub fn std(&self, spec: &ModelSpec) -> Tensor<1> {
         self.vec(spec.std)
     }
@@ -177,15 +217,18 @@ pub fn ppo_loss(g: &Graph, spec: &ModelSpec, mb: &MiniBatch, cfg: &PpoConfig) ->
     let rows_total = mb.t_len * mb.n_seq;
     let rows: Tensor<1, Int> = Tensor::from_data(TensorData::new(mb.rows.clone(), [n]), dev);
 
-    let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
-    let mu = g
-        .net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq))
-        .select(0, rows.clone());
-    let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
-    let value = g
-        .net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq))
-        .select(0, rows)
-        .reshape([n]);
+    let (mu_all, value_all) = if g.lstm_impl == LstmImpl::Fused {
+        g.fused_pair(spec, mb.t_len, mb.n_seq, &mb.obs, &mb.mem_a, &mb.critic_obs, &mb.mem_c)
+    } else {
+        let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
+        let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
+        (
+            g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq)),
+            g.net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq)),
+        )
+    };
+    let mu = mu_all.select(0, rows.clone());
+    let value = value_all.select(0, rows).reshape([n]);
 
     let std = g.std(spec);
     let std2 = std.clone().unsqueeze::<2>();

@@ -1,7 +1,7 @@
 //! Element-wise kernels of the LSTM cell, written as plain slice loops that LLVM vectorises,
 //! with a polynomial exp (libm's scalar `expf` was most of the cell's time). On x86-64 the same
-//! code is also compiled for AVX2 and picked at run time; no FMA contraction happens in either
-//! version, so both give bit-identical results.
+//! code is also compiled for AVX2 and AVX-512 and picked at run time; no FMA contraction happens in either
+//! version, so all versions give bit-identical results.
 
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 
@@ -95,26 +95,51 @@ unsafe fn cell_backward_avx2(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], 
 }
 
 #[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
+#[target_feature(enable = "avx512f")]
+unsafe fn cell_forward_avx512(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
+    cell_forward_impl(g, c_prev, c, h, tc, hd)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn cell_backward_avx512(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
+    cell_backward_impl(a, c_prev, tc, dh, dc, dg, hd)
+}
+
+/// 2 = AVX-512F, 1 = AVX2, 0 = baseline.
+#[cfg(target_arch = "x86_64")]
+fn simd_level() -> u8 {
     use std::sync::OnceLock;
-    static AVX2: OnceLock<bool> = OnceLock::new();
-    *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+    static LEVEL: OnceLock<u8> = OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            2
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            1
+        } else {
+            0
+        }
+    })
 }
 
 pub fn cell_forward(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked above).
-        return unsafe { cell_forward_avx2(g, c_prev, c, h, tc, hd) };
+    match simd_level() {
+        // SAFETY: the CPU supports the feature (checked at run time).
+        2 => return unsafe { cell_forward_avx512(g, c_prev, c, h, tc, hd) },
+        1 => return unsafe { cell_forward_avx2(g, c_prev, c, h, tc, hd) },
+        _ => {}
     }
     cell_forward_impl(g, c_prev, c, h, tc, hd)
 }
 
 pub fn cell_backward(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked above).
-        return unsafe { cell_backward_avx2(a, c_prev, tc, dh, dc, dg, hd) };
+    match simd_level() {
+        // SAFETY: the CPU supports the feature (checked at run time).
+        2 => return unsafe { cell_backward_avx512(a, c_prev, tc, dh, dc, dg, hd) },
+        1 => return unsafe { cell_backward_avx2(a, c_prev, tc, dh, dc, dg, hd) },
+        _ => {}
     }
     cell_backward_impl(a, c_prev, tc, dh, dc, dg, hd)
 }

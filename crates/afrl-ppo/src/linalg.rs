@@ -72,3 +72,29 @@ pub fn give(v: Vec<f32>) {
         pool.push(v);
     }
 }
+
+/// Runs `a` and `b` at the same time, each on its own half of the threads. The actor and the
+/// critic are independent and each has a long chain of small sequential steps; two chains side
+/// by side keep both cores busy without synchronising at every step.
+pub fn join_halves<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    use std::sync::{Arc, OnceLock};
+    type Pools = Arc<[rayon::ThreadPool; 2]>;
+    static PAIR: OnceLock<Mutex<Option<(usize, Pools)>>> = OnceLock::new();
+    let n = rayon::current_num_threads();
+    if n < 2 {
+        return (a(), b());
+    }
+    let pools = {
+        let mut slot = PAIR.get_or_init(|| Mutex::new(None)).lock().unwrap_or_else(|e| e.into_inner());
+        match &*slot {
+            Some((m, p)) if *m == n => p.clone(),
+            _ => {
+                let make = |k| rayon::ThreadPoolBuilder::new().num_threads(k).build().expect("thread pool");
+                let p: Pools = Arc::new([make(n / 2), make(n - n / 2)]);
+                *slot = Some((n, p.clone()));
+                p
+            }
+        }
+    };
+    rayon::join(|| pools[0].install(a), || pools[1].install(b))
+}
