@@ -1,0 +1,100 @@
+//! Row-major matrix products on top of the `gemm` crate (the kernel burn-flex itself uses).
+
+/// `dst[m×n] (+)= op(a)[m×k] · op(b)[k×n]`, all row-major; `ta`/`tb` read `a` as `[k×m]` /
+/// `b` as `[n×k]` (i.e. multiply by the transpose without copying).
+#[allow(clippy::too_many_arguments)]
+pub fn matmul(dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize, ta: bool, tb: bool, accumulate: bool) {
+    assert!(dst.len() >= m * n && a.len() >= m * k && b.len() >= k * n, "matmul: buffer too small");
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            dst[..m * n].fill(0.0);
+        }
+        return;
+    }
+    let (a_rs, a_cs) = if ta { (1, m as isize) } else { (k as isize, 1) };
+    let (b_rs, b_cs) = if tb { (1, k as isize) } else { (n as isize, 1) };
+    // Small products lose more to thread hand-off than they gain.
+    let par = if m * n * k >= 1 << 18 { gemm::Parallelism::Rayon(0) } else { gemm::Parallelism::None };
+    // SAFETY: the asserts above bound every index the strides can reach.
+    unsafe {
+        gemm::gemm(
+            m, n, k,
+            dst.as_mut_ptr(), 1, n as isize, accumulate,
+            a.as_ptr(), a_cs, a_rs,
+            b.as_ptr(), b_cs, b_rs,
+            1.0, 1.0, false, false, false, par,
+        );
+    }
+}
+
+#[inline]
+pub fn elu(x: f32) -> f32 {
+    if x > 0.0 { x } else { x.exp_m1() }
+}
+
+use std::sync::Mutex;
+
+/// Recycled large buffers. A PPO update allocates the same ~100 MB of activations for every
+/// mini-batch; fresh allocations come back as new pages from the kernel, and the page faults
+/// cost more than the arithmetic.
+static POOL: Mutex<Vec<Vec<f32>>> = Mutex::new(Vec::new());
+
+/// A buffer of `len` floats whose contents are unspecified (callers overwrite it fully).
+pub fn take(len: usize) -> Vec<f32> {
+    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    let best = pool.iter().enumerate().filter(|(_, v)| v.capacity() >= len).min_by_key(|(_, v)| v.capacity()).map(|(i, _)| i);
+    let mut v = match best {
+        Some(i) => pool.swap_remove(i),
+        None => Vec::with_capacity(len),
+    };
+    drop(pool);
+    v.truncate(len);
+    v.resize(len, 0.0);
+    v
+}
+
+pub fn take_zeroed(len: usize) -> Vec<f32> {
+    let mut v = take(len);
+    v.fill(0.0);
+    v
+}
+
+/// Returns a buffer to the pool.
+pub fn give(v: Vec<f32>) {
+    if v.capacity() < 4096 {
+        return;
+    }
+    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if pool.len() < 64 {
+        pool.push(v);
+    }
+}
+
+/// Runs `a` and `b` at the same time, each on its own half of the threads. The actor and the
+/// critic are independent and each has a long chain of small sequential steps; two chains side
+/// by side keep both cores busy without synchronising at every step.
+pub fn join_halves<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    use std::sync::{Arc, OnceLock};
+    type Pools = Arc<[rayon::ThreadPool; 2]>;
+    static PAIR: OnceLock<Mutex<Option<(usize, Pools)>>> = OnceLock::new();
+    let n = rayon::current_num_threads();
+    if n < 2 {
+        return (a(), b());
+    }
+    let pools = {
+        let mut slot = PAIR.get_or_init(|| Mutex::new(None)).lock().unwrap_or_else(|e| e.into_inner());
+        match &*slot {
+            Some((m, p)) if *m == n => p.clone(),
+            _ => {
+                let make = |k| rayon::ThreadPoolBuilder::new().num_threads(k).build().expect("thread pool");
+                let p: Pools = Arc::new([make(n / 2), make(n - n / 2)]);
+                *slot = Some((n, p.clone()));
+                p
+            }
+        }
+    };
+    rayon::join(|| pools[0].install(a), || pools[1].install(b))
+}

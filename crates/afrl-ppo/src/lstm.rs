@@ -1,0 +1,138 @@
+//! Fused CPU LSTM over a padded time-major batch: forward that keeps what backpropagation
+//! through time needs, and the matching backward into the flat gradient buffer.
+//!
+//! Expressed as burn ops, one LSTM step is ~12 element-wise kernels forward and ~25 backward,
+//! each a full pass over memory; here a step is one matrix product plus one fused loop, and the
+//! weight gradients of all steps are two large products after the loop.
+
+use rayon::prelude::*;
+
+use crate::kernels::{cell_backward, cell_forward};
+use crate::linalg::{give, matmul, take, take_zeroed};
+use crate::params::{LstmSpec, ModelSpec};
+
+/// Rows per parallel task of the element-wise cell loops.
+const ROWS: usize = 64;
+
+/// Forward activations of one sequence batch.
+pub struct LstmTape {
+    pub t_len: usize,
+    pub n: usize,
+    pub hidden: usize,
+    /// `h_{t-1}` for t = 0..=T, i.e. `[h0, h_0, .., h_{T-1}]`, `(T+1)·n·hidden`.
+    pub h: Vec<f32>,
+    /// Cell states laid out like `h`.
+    pub c: Vec<f32>,
+    /// Activated gates (i, f, g, o) per step, `T·n·4·hidden`.
+    pub gates: Vec<f32>,
+    /// tanh of the cell state per step, `T·n·hidden`.
+    pub tanh_c: Vec<f32>,
+}
+
+impl LstmTape {
+    /// Outputs of all steps, `[T·n × hidden]` time-major.
+    pub fn output(&self) -> &[f32] {
+        &self.h[self.n * self.hidden..]
+    }
+}
+
+/// Runs the LSTM over `x` (`[T·n × input]`, time-major) from `(h0, c0)` (zeros if `None`).
+#[allow(clippy::too_many_arguments)]
+pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usize, n: usize, h0: Option<&[f32]>, c0: Option<&[f32]>) -> LstmTape {
+    let hd = l.hidden;
+    let g4 = 4 * hd;
+    let nh = n * hd;
+    let mut h = take((t_len + 1) * nh);
+    let mut c = take((t_len + 1) * nh);
+    match h0 {
+        Some(h0) => h[..nh].copy_from_slice(h0),
+        None => h[..nh].fill(0.0),
+    }
+    match c0 {
+        Some(c0) => c[..nh].copy_from_slice(c0),
+        None => c[..nh].fill(0.0),
+    }
+    let mut gates = take(t_len * n * g4);
+    let mut tanh_c = take(t_len * nh);
+    let (bi, bh) = (spec.slice(p, l.b_ih), spec.slice(p, l.b_hh));
+    let bias: Vec<f32> = bi.iter().zip(bh).map(|(a, b)| a + b).collect();
+    gates.par_chunks_mut(g4).for_each(|row| row.copy_from_slice(&bias));
+    // input projection of every step at once
+    matmul(&mut gates, x, spec.slice(p, l.w_ih), t_len * n, l.input, g4, false, true, true);
+    let w_hh = spec.slice(p, l.w_hh);
+    for t in 0..t_len {
+        let g = &mut gates[t * n * g4..(t + 1) * n * g4];
+        let (h_prev, h_next) = h[t * nh..(t + 2) * nh].split_at_mut(nh);
+        matmul(g, h_prev, w_hh, n, hd, g4, false, true, true);
+        let (c_prev, c_next) = c[t * nh..(t + 2) * nh].split_at_mut(nh);
+        let tc = &mut tanh_c[t * nh..(t + 1) * nh];
+        g.par_chunks_mut(ROWS * g4)
+            .zip(h_next.par_chunks_mut(ROWS * hd))
+            .zip(c_next.par_chunks_mut(ROWS * hd).zip(c_prev.par_chunks(ROWS * hd)))
+            .zip(tc.par_chunks_mut(ROWS * hd))
+            .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, cp, c, h, tc, hd));
+    }
+    LstmTape { t_len, n, hidden: hd, h, c, gates, tanh_c }
+}
+
+/// Backpropagation through time: adds dL/dW_ih, dL/dW_hh, dL/db_ih, dL/db_hh to `grads`
+/// given `d_out = dL/d(output)` (`[T·n × hidden]`). Inputs and initial states get no gradient.
+pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &[f32], d_out: &[f32], grads: &mut [f32]) {
+    let (t_len, n, hd) = (tape.t_len, tape.n, tape.hidden);
+    let g4 = 4 * hd;
+    let nh = n * hd;
+    let w_hh = spec.slice(p, l.w_hh);
+    // dL/d(pre-activation gates) of every step
+    let mut dg = take(t_len * n * g4);
+    let mut dh_next = take_zeroed(nh);
+    let mut dc_next = take_zeroed(nh);
+    let mut dh = take(nh);
+    for t in (0..t_len).rev() {
+        let a = &tape.gates[t * n * g4..(t + 1) * n * g4];
+        let c_prev = &tape.c[t * nh..(t + 1) * nh];
+        let tc = &tape.tanh_c[t * nh..(t + 1) * nh];
+        dh.iter_mut().zip(&d_out[t * nh..(t + 1) * nh]).zip(&dh_next).for_each(|((d, o), r)| *d = o + r);
+        let dgt = &mut dg[t * n * g4..(t + 1) * n * g4];
+        dgt.par_chunks_mut(ROWS * g4)
+            .zip(dc_next.par_chunks_mut(ROWS * hd))
+            .zip(a.par_chunks(ROWS * g4).zip(c_prev.par_chunks(ROWS * hd)))
+            .zip(tc.par_chunks(ROWS * hd).zip(dh.par_chunks(ROWS * hd)))
+            .for_each(|(((dg, dc), (a, cp)), (tc, dh))| cell_backward(a, cp, tc, dh, dc, dg, hd));
+        if t > 0 {
+            matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
+        }
+    }
+    let rows = t_len * n;
+    let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
+    matmul(&mut grads[off(l.w_hh)], &dg, &tape.h[..rows * hd], g4, rows, hd, true, false, true);
+    matmul(&mut grads[off(l.w_ih)], &dg, x, g4, rows, l.input, true, false, true);
+    // Fixed blocks summed in order: the result must not depend on rayon's work stealing.
+    let partial: Vec<Vec<f32>> = dg
+        .par_chunks(g4 * 256)
+        .map(|block| {
+            let mut s = vec![0.0f32; g4];
+            for row in block.chunks(g4) {
+                s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
+            }
+            s
+        })
+        .collect();
+    let mut db = vec![0.0f32; g4];
+    for s in &partial {
+        db.iter_mut().zip(s).for_each(|(a, b)| *a += b);
+    }
+    for idx in [l.b_ih, l.b_hh] {
+        grads[off(idx)].iter_mut().zip(&db).for_each(|(g, d)| *g += d);
+    }
+    for v in [dg, dh_next, dc_next, dh] {
+        give(v);
+    }
+}
+
+impl Drop for LstmTape {
+    fn drop(&mut self) {
+        for v in [&mut self.h, &mut self.c, &mut self.gates, &mut self.tanh_c] {
+            give(std::mem::take(v));
+        }
+    }
+}
