@@ -8,7 +8,88 @@ use std::path::Path;
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ConfigFile {
+    pub train: TrainConfig,
     pub env: afrl_sim::EnvConfig,
+    pub ppo: afrl_ppo::PpoConfig,
+}
+
+/// The run itself: how many robots, how long, where to write.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Robots simulated in parallel (rsl_rl's num_envs). The public G1 setup uses 4096 on a GPU;
+    /// afrl's CPU default is 1024 (see docs/results/flat-walk.md for why).
+    pub num_robots: usize,
+    /// PPO iterations to run (in total, counting those before a resume).
+    pub iterations: u64,
+    /// Seed of the environment (the learner's is `ppo.seed`).
+    pub seed: u64,
+    /// Write a checkpoint every this many iterations (and at the end, and on Ctrl-C).
+    pub save_interval: u64,
+    /// Directory under which `runs/NAME/` is created.
+    pub runs_dir: String,
+    /// Checkpoints to keep besides the latest (0 = keep all).
+    pub keep_checkpoints: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self { num_robots: 1024, iterations: 1500, seed: 1, save_interval: 50, runs_dir: "runs".into(), keep_checkpoints: 0 }
+    }
+}
+
+impl TrainConfig {
+    pub fn validate(&self) -> Result<()> {
+        if self.num_robots == 0 || self.num_robots > 1 << 20 {
+            anyhow::bail!("invalid config value `train.num_robots` = {}: must be in 1..=1048576", self.num_robots);
+        }
+        if self.save_interval == 0 {
+            anyhow::bail!("invalid config value `train.save_interval` = 0: must be >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// Applies `--set key=value` overrides (dotted paths into the TOML document; the value is read as
+/// TOML, and as a string if that fails) before the document is checked against the schema.
+pub fn apply_sets(doc: &mut toml::Table, sets: &[String]) -> Result<()> {
+    for s in sets {
+        let (key, raw) = s.split_once('=').with_context(|| format!("--set `{s}`: expected KEY=VALUE"))?;
+        let key = key.trim();
+        let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+            Ok(mut t) => t.remove("v").unwrap(),
+            Err(_) => toml::Value::String(raw.to_string()),
+        };
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            anyhow::bail!("--set `{s}`: empty key segment");
+        }
+        let mut table = &mut *doc;
+        for p in &parts[..parts.len() - 1] {
+            let entry = table.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = entry.as_table_mut().with_context(|| format!("--set `{s}`: `{p}` is not a table"))?;
+        }
+        table.insert(parts[parts.len() - 1].to_string(), value);
+    }
+    Ok(())
+}
+
+/// Reads a config file (or the defaults), applies overrides, checks every table.
+pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile> {
+    let mut doc: toml::Table = match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read config file {}", p.display()))?;
+            parse_toml(&text).with_context(|| format!("in config file {}", p.display()))?
+        }
+        None => toml::Table::new(),
+    };
+    apply_sets(&mut doc, sets)?;
+    let where_ = || path.map_or("in the built-in config".to_string(), |p| format!("in config file {}", p.display()));
+    let cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
+    cfg.env.validate().with_context(where_)?;
+    cfg.ppo.validate().with_context(where_)?;
+    cfg.train.validate().with_context(where_)?;
+    Ok(cfg)
 }
 
 pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T> {
@@ -22,15 +103,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str) -> Result<T> {
 
 /// Loads a config file (or the defaults) and checks every value.
 pub fn load(path: Option<&Path>) -> Result<ConfigFile> {
-    let cfg: ConfigFile = match path {
-        Some(p) => read_toml(p)?,
-        None => ConfigFile::default(),
-    };
-    cfg.env.validate().with_context(|| match path {
-        Some(p) => format!("in config file {}", p.display()),
-        None => "in the built-in config".into(),
-    })?;
-    Ok(cfg)
+    load_with_sets(path, &[])
 }
 
 pub fn env_config(path: Option<&Path>) -> Result<afrl_sim::EnvConfig> {

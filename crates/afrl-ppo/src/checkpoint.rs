@@ -60,7 +60,7 @@ impl Tensors {
             .map(|(n, d, s, b)| TensorView::new(*d, s.clone(), b).map(|v| (n.clone(), v)))
             .collect::<Result<_, _>>()
             .map_err(|e| PpoError::Checkpoint(e.to_string()))?;
-        safetensors::serialize(views, &Some(meta)).map_err(|e| PpoError::Checkpoint(e.to_string()))
+        safetensors::serialize(views, Some(meta)).map_err(|e| PpoError::Checkpoint(e.to_string()))
     }
 }
 

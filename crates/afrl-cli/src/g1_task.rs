@@ -1,0 +1,73 @@
+//! The G1 environment as the learner sees it: afrl-sim's `VecEnv` behind afrl-ppo's trait, with
+//! legged_gym-style episode statistics as extras.
+
+use afrl_sim::VecEnv;
+
+pub struct G1Task {
+    pub env: VecEnv,
+}
+
+impl G1Task {
+    pub fn new(env: VecEnv) -> Self {
+        Self { env }
+    }
+}
+
+impl afrl_ppo::VecEnv for G1Task {
+    fn num_envs(&self) -> usize {
+        self.env.num_robots()
+    }
+    fn num_obs(&self) -> usize {
+        self.env.num_obs()
+    }
+    fn num_critic_obs(&self) -> usize {
+        self.env.num_critic_obs()
+    }
+    fn num_actions(&self) -> usize {
+        afrl_sim::NUM_ACTIONS
+    }
+
+    fn reset(&mut self) -> afrl_ppo::Observations {
+        self.env.reset_all();
+        afrl_ppo::Observations { obs: self.env.obs().to_vec(), critic_obs: self.env.critic_obs().to_vec() }
+    }
+
+    fn step(&mut self, actions: &[f32]) -> afrl_ppo::StepResult {
+        // The learner always passes num_envs x 12 actions; a mismatch is a programming error.
+        self.env.step(actions).expect("learner passed actions of the env's shape");
+        let mut extras = Vec::new();
+        let eps = self.env.finished_episodes();
+        if !eps.is_empty() {
+            let n = eps.len() as f32;
+            let len_s = self.env.config().episode_length_s as f32;
+            // legged_gym's Episode/rew_<term>: the episode sum per second of the maximum length.
+            for (k, name) in VecEnv::term_names().iter().enumerate() {
+                let mean = eps.iter().map(|e| e.term_sums[k] as f32).sum::<f32>() / n;
+                extras.push((format!("Episode/rew_{name}"), mean / len_s));
+            }
+            extras.push(("Episode/fall_rate".into(), eps.iter().filter(|e| e.fell).count() as f32 / n));
+            extras.push(("Episode/time_out_rate".into(), eps.iter().filter(|e| e.time_out).count() as f32 / n));
+        }
+        if self.env.ground().terrain.is_some() {
+            let levels = self.env.terrain_levels();
+            extras.push(("Episode/terrain_level".into(), levels.iter().sum::<usize>() as f32 / levels.len() as f32));
+        }
+        extras.push(("Env/fault_resets".into(), self.env.fault_resets() as f32));
+        afrl_ppo::StepResult {
+            obs: self.env.obs().to_vec(),
+            critic_obs: self.env.critic_obs().to_vec(),
+            rewards: self.env.rewards().to_vec(),
+            dones: self.env.dones().to_vec(),
+            time_outs: self.env.time_outs().to_vec(),
+            extras,
+        }
+    }
+
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(self.env.save_state())
+    }
+
+    fn load_state(&mut self, state: &[u8]) -> Result<(), String> {
+        self.env.load_state(state)
+    }
+}

@@ -1,0 +1,241 @@
+//! `afrl train`: PPO on the G1 task, writing `runs/NAME/` (resolved config, checkpoints,
+//! scalars as JSONL and TensorBoard events, curves, the exported actor).
+
+use crate::config_file::{self, ConfigFile};
+use crate::g1_task::G1Task;
+use afrl_ppo::{IterationStats, Learner};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// Config file (TOML with [train], [env], [ppo] tables); default: the built-in G1 flat task.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one config value, e.g. --set train.iterations=300 --set env.rewards.scales.alive=0.2
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Name of the run directory under train.runs_dir (default: the current Unix time).
+    #[arg(long)]
+    run_name: Option<String>,
+    /// Continue the run this checkpoint belongs to (optimizer, RNG and environment restored).
+    #[arg(long, conflicts_with = "init_from")]
+    resume: Option<PathBuf>,
+    /// Start a new run from this checkpoint's (or exported actor's) weights.
+    #[arg(long)]
+    init_from: Option<PathBuf>,
+    /// No progress bar (one line per iteration instead).
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// A run's directory layout.
+pub struct RunDir {
+    pub root: PathBuf,
+}
+
+impl RunDir {
+    pub fn checkpoints(&self) -> PathBuf {
+        self.root.join("checkpoints")
+    }
+    pub fn checkpoint(&self, it: u64) -> PathBuf {
+        self.checkpoints().join(format!("model_{it}.safetensors"))
+    }
+    pub fn policy(&self) -> PathBuf {
+        self.root.join("policy.safetensors")
+    }
+}
+
+fn run_dir_of_checkpoint(ckpt: &Path) -> Result<PathBuf> {
+    let dir = ckpt.parent().and_then(|p| p.parent()).context("--resume: a checkpoint lives in RUN/checkpoints/")?;
+    if !dir.join("config.toml").is_file() {
+        bail!("--resume: {} has no config.toml, so {} is not a checkpoint of an afrl run", dir.display(), ckpt.display());
+    }
+    Ok(dir.to_path_buf())
+}
+
+fn scalars(s: &IterationStats, transitions_total: f64, wall_s: f64) -> Vec<(String, f64)> {
+    let mut v: Vec<(String, f64)> = vec![
+        ("Loss/value_function".into(), s.update.value_loss as f64),
+        ("Loss/surrogate".into(), s.update.surrogate_loss as f64),
+        ("Loss/entropy".into(), s.update.entropy as f64),
+        ("Loss/kl".into(), s.update.kl as f64),
+        ("Loss/grad_norm".into(), s.update.grad_norm as f64),
+        ("Loss/learning_rate".into(), s.update.learning_rate as f64),
+        ("Policy/mean_noise_std".into(), s.mean_std as f64),
+        ("Train/mean_step_reward".into(), s.mean_step_reward as f64),
+        ("Train/episodes".into(), s.episodes as f64),
+        ("Train/transitions".into(), transitions_total),
+        ("Train/wall_time_s".into(), wall_s),
+        ("Perf/total_fps".into(), s.transitions_per_second),
+        ("Perf/collection_time".into(), s.collect_seconds),
+        ("Perf/learning_time".into(), s.update_seconds),
+    ];
+    if let Some(r) = s.mean_episode_return {
+        v.push(("Train/mean_reward".into(), r as f64));
+    }
+    if let Some(l) = s.mean_episode_length {
+        v.push(("Train/mean_episode_length".into(), l as f64));
+    }
+    v.extend(s.extras.iter().map(|(k, x)| (k.clone(), *x as f64)));
+    v
+}
+
+pub fn run(a: TrainArgs) -> Result<()> {
+    // Where the run lives and which config it uses.
+    let (root, cfg): (PathBuf, ConfigFile) = if let Some(ckpt) = &a.resume {
+        let root = run_dir_of_checkpoint(ckpt)?;
+        let cfg_path = a.config.clone().unwrap_or_else(|| root.join("config.toml"));
+        (root, config_file::load_with_sets(Some(&cfg_path), &a.sets)?)
+    } else {
+        let cfg = config_file::load_with_sets(a.config.as_deref(), &a.sets)?;
+        let name = a.run_name.clone().unwrap_or_else(|| {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs().to_string()).unwrap_or_else(|_| "run".into())
+        });
+        if name.is_empty() || name.contains('/') || name == "." || name == ".." {
+            bail!("--run-name `{name}` must be a plain directory name");
+        }
+        let root = PathBuf::from(&cfg.train.runs_dir).join(&name);
+        if root.join("config.toml").exists() {
+            bail!("run directory {} already holds a run; pick another --run-name or --resume one of its checkpoints", root.display());
+        }
+        (root, cfg)
+    };
+    let run = RunDir { root };
+    std::fs::create_dir_all(run.checkpoints()).with_context(|| format!("creating {}", run.checkpoints().display()))?;
+    // A previous process killed mid-write may have left a temporary file; it was never a checkpoint.
+    for e in std::fs::read_dir(run.checkpoints())?.flatten() {
+        if e.path().extension().is_some_and(|x| x != "safetensors") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+    afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
+
+    let t = &cfg.train;
+    let env = afrl_sim::VecEnv::new(cfg.env.clone(), t.num_robots, t.seed)?;
+    let mut task = G1Task::new(env);
+    let mut learner = Learner::for_env(cfg.ppo.clone(), &task)?;
+    let (mut transitions_total, mut wall_before) = (0.0f64, 0.0f64);
+    if let Some(ckpt) = &a.resume {
+        learner.load_checkpoint(ckpt, Some(&mut task)).with_context(|| format!("resuming from {}", ckpt.display()))?;
+        // Counters continue from the log, which has one line per finished iteration.
+        if let Ok(rows) = afrl_runlog::read_jsonl(&run.root.join("scalars.jsonl")) {
+            if let Some(last) = rows.iter().rev().find(|r| r.get("iteration").and_then(|v| v.as_u64()) == Some(learner.iteration)) {
+                transitions_total = last.get("Train/transitions").and_then(|v| v.as_f64()).unwrap_or(0.0);
+                wall_before = last.get("Train/wall_time_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+            }
+        }
+        truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
+    } else if let Some(init) = &a.init_from {
+        learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;
+    }
+    let mut log = afrl_runlog::RunLog::open(&run.root)?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while the checkpoint is written kills the process the default way.
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let start_it = learner.iteration;
+    let total = t.iterations;
+    if start_it >= total {
+        println!("run {} is already at iteration {start_it} of {total}", run.root.display());
+        return Ok(());
+    }
+    let bar = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} it  {msg}  ETA {eta}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("train {}", run.root.display()));
+    bar.set_position(start_it);
+    let t0 = Instant::now();
+    let mut saved_at = start_it;
+    while learner.iteration < total {
+        let s = learner.iterate(&mut task)?;
+        transitions_total += s.transitions as f64;
+        let wall = wall_before + t0.elapsed().as_secs_f64();
+        log.log(s.iteration, &scalars(&s, transitions_total, wall))?;
+        let msg = format!(
+            "{:.0} trans/s  reward {}  ep len {}",
+            s.transitions_per_second,
+            s.mean_episode_return.map_or("-".into(), |r| format!("{r:.2}")),
+            s.mean_episode_length.map_or("-".into(), |l| format!("{l:.0}"))
+        );
+        if a.quiet {
+            println!("it {} {msg}", s.iteration);
+        }
+        bar.set_message(msg);
+        bar.set_position(learner.iteration);
+        let interrupted = stop.load(Ordering::SeqCst);
+        if learner.iteration % t.save_interval == 0 || learner.iteration == total || interrupted {
+            save(&learner, &task, &run, &mut log, t.keep_checkpoints)?;
+            saved_at = learner.iteration;
+        }
+        if interrupted {
+            bar.abandon_with_message(format!("interrupted; saved {}", run.checkpoint(saved_at).display()));
+            eprintln!("interrupted at iteration {}: resume with --resume {}", learner.iteration, run.checkpoint(saved_at).display());
+            std::process::exit(130);
+        }
+    }
+    bar.finish();
+    log.flush()?;
+    let summary = serde_json::json!({
+        "run": run.root,
+        "iterations": learner.iteration,
+        "transitions": transitions_total,
+        "wall_time_s": wall_before + t0.elapsed().as_secs_f64(),
+        "policy": run.policy(),
+        "checkpoint": run.checkpoint(saved_at),
+    });
+    println!("{summary}");
+    Ok(())
+}
+
+fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: &mut afrl_runlog::RunLog, keep: usize) -> Result<()> {
+    let it = learner.iteration;
+    learner.save_checkpoint(&run.checkpoint(it), Some(task))?;
+    learner.export_actor(&run.policy())?;
+    log.flush()?;
+    if let Err(e) = crate::curves::write_curves(&run.root) {
+        eprintln!("warning: could not draw curves: {e:#}");
+    }
+    if keep > 0 {
+        let mut its: Vec<u64> = std::fs::read_dir(run.checkpoints())?
+            .flatten()
+            .filter_map(|e| e.file_name().to_str()?.strip_prefix("model_")?.strip_suffix(".safetensors")?.parse().ok())
+            .collect();
+        its.sort_unstable();
+        let n = its.len();
+        for old in its.into_iter().take(n.saturating_sub(keep + 1)) {
+            let _ = std::fs::remove_file(run.checkpoint(old));
+        }
+    }
+    Ok(())
+}
+
+/// Drops log lines of iterations after `it` (they came from a run that went on past its last
+/// checkpoint before it stopped), so a resumed run does not log them twice.
+fn truncate_log_after(path: &Path, it: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| serde_json::from_str::<serde_json::Value>(l).ok().and_then(|v| v.get("iteration").and_then(|x| x.as_u64())).is_some_and(|i| i <= it))
+        .collect();
+    let mut out = kept.join("\n");
+    if !out.is_empty() {
+        out.push('\n');
+    }
+    afrl_ppo::checkpoint::write_atomic(path, out.as_bytes())?;
+    Ok(())
+}
