@@ -1,0 +1,110 @@
+//! FLL reading and writing: round trips and error messages.
+
+use std::path::PathBuf;
+
+use afrl_fuzzy::controllers::{STABILITY_SUPERVISOR_FLL, TERRAIN_CONTROLLER_FLL};
+use afrl_fuzzy::fll::{parse, write};
+
+const FEATURES: &str = include_str!("fixtures/features.fll");
+
+fn round_trip(text: &str) {
+    let model = parse(text).unwrap_or_else(|e| panic!("{e}"));
+    let written = write(&model);
+    let again = parse(&written).unwrap_or_else(|e| panic!("re-reading written FLL: {e}\n{written}"));
+    // Debug text compares NaN defaults as equal, which `PartialEq` on f64 does not.
+    assert_eq!(format!("{model:?}"), format!("{again:?}"), "model changed through write/parse:\n{written}");
+    assert_eq!(written, write(&again), "writing is not stable");
+}
+
+#[test]
+fn round_trips_every_feature_and_the_controllers() {
+    round_trip(FEATURES);
+    round_trip(STABILITY_SUPERVISOR_FLL);
+    round_trip(TERRAIN_CONTROLLER_FLL);
+    round_trip(include_str!("fixtures/hand.fll"));
+}
+
+#[test]
+fn round_trips_the_shared_conformance_engines() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/conformance/fuzzylite");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        println!("note: {} not found; shared round trips skipped", dir.display());
+        return;
+    };
+    let mut n = 0;
+    for e in entries.flatten() {
+        if e.path().extension().is_some_and(|x| x == "fll") {
+            round_trip(&std::fs::read_to_string(e.path()).unwrap());
+            n += 1;
+        }
+    }
+    assert!(n > 0, "no FLL files in {}", dir.display());
+}
+
+#[test]
+fn written_numbers_are_exact() {
+    let m = parse("InputVariable: v\n  range: 0.1 0.30000000000000004\n  term: t Triangle 0.1 0.2 0.3").unwrap();
+    let back = parse(&write(&m)).unwrap();
+    assert_eq!(back.inputs[0].maximum, 0.30000000000000004);
+    assert_eq!(back.inputs[0].terms[0], m.inputs[0].terms[0]);
+    assert_eq!(back.inputs[0].minimum, 0.1);
+}
+
+fn error_of(text: &str) -> String {
+    parse(text).err().map(|e| e.to_string()).unwrap_or_else(|| panic!("accepted:\n{text}"))
+}
+
+#[test]
+fn errors_name_line_and_reason() {
+    let cases = [
+        ("Engine: e\nInputVariable: a\n  rangee: 0 1\n", "line 3: unknown key <rangee> in InputVariable"),
+        ("InputVariable: a\n  range: 0 x\n", "line 2: bad number <x> for range"),
+        ("InputVariable: a\n  range: 0\n", "line 2: range needs two numbers"),
+        ("InputVariable: a\n  term: t Triangle 0 1\n", "line 2: term <Triangle> takes 3 parameters"),
+        ("InputVariable: a\n  term: t Blob 0 1\n", "line 2: unknown term type <Blob>"),
+        ("InputVariable: a\n  term: t Function 1 +\n", "line 2: function expression ends unexpectedly"),
+        ("InputVariable: a\n  term: t Function b * x\n", "line 2: unknown variable <b> in function"),
+        ("InputVariable: a\n  enabled: yes\n", "line 2: expected <true> or <false>"),
+        ("OutputVariable: o\n  defuzzifier: Centroid 0\n", "line 2: resolution must be a whole number"),
+        ("OutputVariable: o\n  defuzzifier: Middle\n", "line 2: unknown defuzzifier <Middle>"),
+        ("OutputVariable: o\n  aggregation: Maximal\n", "line 2: unknown S-norm <Maximal>"),
+        ("RuleBlock: r\n  conjunction: Maximum\n", "line 2: unknown T-norm <Maximum>"),
+        ("RuleBlock: r\n  activation: Sometimes\n", "line 2: unknown activation <Sometimes>"),
+        ("just words\n", "line 1: expected <key: value>"),
+        ("\n\nterm: t Ramp 0 1\n", "line 3: unknown key <term> outside any variable"),
+        (
+            "InputVariable: a\n  term: t Ramp 0 1\nOutputVariable: o\n  aggregation: Maximum\n  defuzzifier: Centroid\n  term: u Ramp 0 1\nRuleBlock: r\n  implication: Minimum\n  rule: if a is t then o is v\n",
+            "line 9: output variable <o> has no term <v>",
+        ),
+        ("InputVariable: a\n  term: t Ramp 0 1\nRuleBlock: r\n  rule: if a is t\n", "line 4: keyword <then> not found"),
+        ("InputVariable: a\n  term: t Ramp 0 1\nRuleBlock: r\n  rule: if q is t then a is t\n", "line 4: unknown variable <q>"),
+        ("InputVariable: a\n  term: t Ramp 0 1\nRuleBlock: r\n  rule: if a is t then a is t\n", "line 4: <a> in consequent is not an output variable"),
+        (
+            "InputVariable: a\n  term: t Ramp 0 1\nOutputVariable: o\n  defuzzifier: WeightedAverage\n  term: c Constant 1\nRuleBlock: r\n  rule: if a is t and a is t then o is c\n",
+            "has a rule with <and> but no conjunction",
+        ),
+        (
+            "InputVariable: a\n  term: t Ramp 0 1\nOutputVariable: o\n  defuzzifier: Centroid 10\n  term: c Ramp 0 1\nRuleBlock: r\n  implication: Minimum\n  rule: if a is t then o is c\n",
+            "needs an aggregation for Centroid",
+        ),
+        ("InputVariable: a\nInputVariable: a\n", "variable <a> is defined twice"),
+        ("InputVariable: a\n  term: t Ramp 0 1\n  term: t Ramp 1 0\n", "term <t> is defined twice"),
+    ];
+    for (text, expected) in cases {
+        let got = error_of(text);
+        assert!(got.contains(expected), "for\n{text}\nexpected <{expected}>, got <{got}>");
+    }
+}
+
+#[test]
+fn comments_blank_lines_and_legacy_keys_are_accepted() {
+    let m = parse(
+        "# comment\n\nEngine: e # trailing\nInputVariable: a\n  range: 0 1 # range\n  term: t Ramp 0 1\n\
+         OutputVariable: o\n  range: 0 1\n  accumulation: Maximum\n  lock-valid: true\n  defuzzifier: Centroid\n  term: c Ramp 0 1\n\
+         RuleBlock: r\n  implication: Minimum\n  rule: if a is t then o is c\n",
+    )
+    .unwrap();
+    assert_eq!(m.name, "e");
+    assert!(m.outputs[0].lock_previous);
+    assert_eq!(m.outputs[0].defuzzifier.and_then(|d| d.resolution()), Some(100));
+}
