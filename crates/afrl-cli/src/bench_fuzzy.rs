@@ -1,4 +1,4 @@
-//! `afrl bench fuzzy`: evaluations per second of the stability supervisor.
+//! `afrl bench fuzzy`: evaluations per second of the stability supervisor (or any FLL engine).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -15,19 +15,30 @@ pub struct BenchFuzzyArgs {
     /// Seconds to measure each mode
     #[arg(long, default_value_t = 1.0)]
     pub seconds: f64,
+    /// Benchmark this engine instead of the stability supervisor (inputs drawn over each
+    /// input variable's range)
+    #[arg(long)]
+    pub fll: Option<std::path::PathBuf>,
     /// Print JSON
     #[arg(long)]
     pub json: bool,
 }
 
-/// Inputs spread over both ranges so that every rule fires somewhere (a fixed LCG, no rand dep).
-fn inputs(n: usize) -> Vec<[f64; 2]> {
+/// Rows of inputs spread uniformly over each input's range, so that every rule fires somewhere
+/// (a fixed LCG: the same inputs on every run).
+fn inputs(engine: &afrl_fuzzy::Engine, n: usize) -> Vec<Vec<f64>> {
     let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut next = || {
         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
-    (0..n).map(|_| [2.0 * next() - 1.0, next()]).collect()
+    let ranges: Vec<(f64, f64)> = engine
+        .model()
+        .inputs
+        .iter()
+        .map(|v| if v.minimum.is_finite() && v.maximum.is_finite() { (v.minimum, v.maximum) } else { (-1.0, 1.0) })
+        .collect();
+    (0..n).map(|_| ranges.iter().map(|(lo, hi)| lo + (hi - lo) * next()).collect()).collect()
 }
 
 fn measure(budget: Duration, mut step: impl FnMut() -> usize) -> f64 {
@@ -43,28 +54,33 @@ pub fn run(args: BenchFuzzyArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.rows > 0, "--rows must be at least 1");
     anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
     let budget = Duration::from_secs_f64(args.seconds);
-    let mut engine = afrl_fuzzy::engine_from_fll(STABILITY_SUPERVISOR_FLL).context("stability supervisor")?;
-    let data = inputs(args.rows);
+    let (name, text) = match &args.fll {
+        Some(p) => (p.display().to_string(), std::fs::read_to_string(p).with_context(|| format!("cannot read FLL file {}", p.display()))?),
+        None => ("stability_supervisor".to_string(), STABILITY_SUPERVISOR_FLL.to_string()),
+    };
+    let mut engine = afrl_fuzzy::engine_from_fll(&text).with_context(|| format!("in {name}"))?;
+    let data = inputs(&engine, args.rows);
 
-    let mut out = [0.0];
+    let mut out = vec![0.0; engine.model().outputs.len()];
     let mut k = 0;
     let single = measure(budget, || {
         for _ in 0..256 {
             engine.evaluate(black_box(&data[k % data.len()]), &mut out);
-            black_box(out[0]);
+            black_box(&out);
             k += 1;
         }
         256
     });
 
     let mut batch = engine.new_batch(args.rows);
-    for (r, x) in data.iter().enumerate() {
-        batch.inputs[0][r] = x[0];
-        batch.inputs[1][r] = x[1];
+    for (r, row) in data.iter().enumerate() {
+        for (i, &x) in row.iter().enumerate() {
+            batch.input_mut(i)[r] = x;
+        }
     }
     let batched = measure(budget, || {
         engine.process_batch(black_box(&mut batch));
-        black_box(batch.outputs[0][0]);
+        black_box(batch.rows());
         args.rows
     });
 
@@ -72,7 +88,7 @@ pub fn run(args: BenchFuzzyArgs) -> anyhow::Result<()> {
         println!(
             "{}",
             serde_json::json!({
-                "controller": "stability_supervisor",
+                "controller": name,
                 "single_evals_per_s": single,
                 "batch_evals_per_s": batched,
                 "batch_rows": args.rows,
@@ -80,7 +96,7 @@ pub fn run(args: BenchFuzzyArgs) -> anyhow::Result<()> {
             })
         );
     } else {
-        println!("stability_supervisor: {single:.0} evals/s one at a time, {batched:.0} evals/s in batches of {}", args.rows);
+        println!("{name}: {single:.0} evals/s one at a time, {batched:.0} evals/s in batches of {}", args.rows);
     }
     Ok(())
 }

@@ -106,7 +106,7 @@ pub fn check(engine: &mut Engine, data: &Fld) -> Result<Report, String> {
             } else {
                 let e = (expected - actual).abs();
                 report.max_abs_error = report.max_abs_error.max(e);
-                !(e <= tolerances[o])
+                e > tolerances[o]
             };
             if wrong && !bad {
                 bad = true;

@@ -9,7 +9,9 @@
 //! assert!(out[0] > 3.0);
 //! ```
 
+pub mod batch;
 pub mod controllers;
+mod defuzz;
 pub mod engine;
 pub mod expr;
 pub mod fld;
@@ -21,7 +23,8 @@ pub mod ops;
 pub mod rule;
 pub mod term;
 
-pub use engine::{Batch, Engine};
+pub use batch::Batch;
+pub use engine::Engine;
 pub use fll::FllError;
 pub use model::Model;
 

@@ -31,9 +31,7 @@ pub fn is_ge(a: f64, b: f64) -> bool {
 pub fn min(a: f64, b: f64) -> f64 {
     if a.is_nan() {
         b
-    } else if b.is_nan() {
-        a
-    } else if a < b {
+    } else if b.is_nan() || a < b {
         a
     } else {
         b
@@ -45,9 +43,7 @@ pub fn min(a: f64, b: f64) -> f64 {
 pub fn max(a: f64, b: f64) -> f64 {
     if a.is_nan() {
         b
-    } else if b.is_nan() {
-        a
-    } else if a > b {
+    } else if b.is_nan() || a > b {
         a
     } else {
         b

@@ -129,7 +129,7 @@ impl Shape {
                 if p.len() < 2 {
                     return Err("term <Discrete> needs at least one x y pair".into());
                 }
-                let (pairs, height) = if p.len() % 2 == 0 { (p, 1.0) } else { (&p[..p.len() - 1], p[p.len() - 1]) };
+                let (pairs, height) = if p.len().is_multiple_of(2) { (p, 1.0) } else { (&p[..p.len() - 1], p[p.len() - 1]) };
                 let mut xy: Vec<(f64, f64)> = pairs.chunks_exact(2).map(|c| (c[0], c[1])).collect();
                 // Interpolation needs ascending x; fuzzylite assumes the file is sorted.
                 xy.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -27,7 +27,7 @@ fn batch_equals_single(fll: &str, steps: usize) {
                 let span = v.maximum - v.minimum;
                 // Some values outside the range and some NaN, so that defaults, lock-range and
                 // lock-previous all take part.
-                batch.inputs[i][r] = match rng.random_range(0..10) {
+                batch.input_mut(i)[r] = match rng.random_range(0..10) {
                     0 => f64::NAN,
                     _ => v.minimum + span * rng.random_range(-0.2..1.2),
                 };
@@ -35,10 +35,10 @@ fn batch_equals_single(fll: &str, steps: usize) {
         }
         batch_engine.process_batch(&mut batch);
         for (r, single) in singles.iter_mut().enumerate() {
-            let inputs: Vec<f64> = (0..ni).map(|i| batch.inputs[i][r]).collect();
+            let inputs: Vec<f64> = (0..ni).map(|i| batch.input(i)[r]).collect();
             single.evaluate(&inputs, &mut out);
-            for o in 0..no {
-                assert!(same(out[o], batch.outputs[o][r]), "row {r} output {o}: {} vs {}", out[o], batch.outputs[o][r]);
+            for (o, &v) in out.iter().enumerate() {
+                assert!(same(v, batch.output(o)[r]), "row {r} output {o}: {v} vs {}", batch.output(o)[r]);
             }
         }
     }
