@@ -1,7 +1,6 @@
 //! Defuzzification over a compiled plan: output terms tabulated once at the sample points of
 //! their integral defuzzifier, so that an evaluation only combines tables.
 
-use crate::engine::MAX_RESOLUTION;
 use crate::model::{Defuzzifier, OutputVariable, WeightedType};
 use crate::norm::{SNorm, TNorm};
 use crate::ops::{self, is_gt};
@@ -52,13 +51,11 @@ impl Scratch {
 }
 
 impl OutputPlan {
-    pub fn new(o: &OutputVariable) -> Result<OutputPlan, String> {
+    /// Resolutions are bounded by `Model::validate`.
+    pub fn new(o: &OutputVariable) -> OutputPlan {
         let mut plan = OutputPlan::default();
-        let Some(d) = o.defuzzifier else { return Ok(plan) };
-        let Some(res) = d.resolution() else { return Ok(plan) };
-        if res > MAX_RESOLUTION {
-            return Err(format!("resolution {res} of <{}> exceeds the supported {MAX_RESOLUTION}", o.name));
-        }
+        let Some(d) = o.defuzzifier else { return plan };
+        let Some(res) = d.resolution() else { return plan };
         // fuzzylite answers NaN for an infinite range; no samples then.
         if (o.minimum + o.maximum).is_finite() {
             let dx = (o.maximum - o.minimum) / res as f64;
@@ -69,7 +66,7 @@ impl OutputPlan {
                 plan.descending = Some(tabulate(o, down));
             }
         }
-        Ok(plan)
+        plan
     }
 }
 
@@ -185,7 +182,6 @@ fn aggregate_tabulated(agg: SNorm, imp: TNorm, d: f64, tab: &[f64], mu: &mut [f6
 
 /// The crisp value of a non-empty fuzzy output.
 pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch) -> f64 {
-    let (min, max) = (var.minimum, var.maximum);
     match d {
         Defuzzifier::WeightedAverage(kind) | Defuzzifier::WeightedSum(kind) => {
             // As fuzzylite 7, activations of the same term are first combined into one, by the
@@ -224,75 +220,75 @@ pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan,
                 sum
             }
         }
-        _ => {
-            let Some(up) = &plan.ascending else {
-                return f64::NAN; // infinite range, as fuzzylite
-            };
-            aggregate(up, var, acts, ctx, &mut scratch.mu_up, &mut scratch.grouped);
-            let mu = &scratch.mu_up[..up.xs.len()];
-            let xs = &up.xs;
-            match d {
-                Defuzzifier::Centroid(_) => {
-                    let (mut area, mut moment) = (0.0, 0.0);
-                    for (&y, &x) in mu.iter().zip(xs) {
-                        moment += y * x;
-                        area += y;
-                    }
-                    moment / area
-                }
-                Defuzzifier::SmallestOfMaximum(_) => {
-                    let (mut ymax, mut best) = (-1.0, min);
-                    for (&y, &x) in mu.iter().zip(xs) {
-                        if is_gt(y, ymax) {
-                            ymax = y;
-                            best = x;
-                        }
-                    }
-                    best
-                }
-                Defuzzifier::MeanOfMaximum(_) => {
-                    let (mut ymax, mut lo, mut hi, mut plateau) = (-1.0, min, max, false);
-                    for (&y, &x) in mu.iter().zip(xs) {
-                        if is_gt(y, ymax) {
-                            ymax = y;
-                            lo = x;
-                            hi = x;
-                            plateau = true;
-                        } else if plateau && ops::is_eq(y, ymax) {
-                            hi = x;
-                        } else if ops::is_lt(y, ymax) {
-                            plateau = false;
-                        }
-                    }
-                    0.5 * (hi + lo)
-                }
-                Defuzzifier::LargestOfMaximum(_) | Defuzzifier::Bisector(_) => {
-                    let Some(down) = &plan.descending else {
-                        return f64::NAN;
-                    };
-                    aggregate(down, var, acts, ctx, &mut scratch.mu_down, &mut scratch.grouped);
-                    let mu_down = &scratch.mu_down[..down.xs.len()];
-                    if matches!(d, Defuzzifier::LargestOfMaximum(_)) {
-                        let (mut ymax, mut best) = (-1.0, max);
-                        for (&y, &x) in mu_down.iter().zip(&down.xs) {
-                            if is_gt(y, ymax) {
-                                ymax = y;
-                                best = x;
-                            }
-                        }
-                        best
-                    } else {
-                        bisector(&scratch.mu_up[..xs.len()], xs, mu_down, &down.xs, min, max)
-                    }
-                }
-                _ => f64::NAN,
-            }
-        }
+        _ => integral(d, var, plan, acts, ctx, scratch),
     }
 }
 
+/// Centroid, Bisector and the maximum defuzzifiers over the sampled aggregated membership.
+fn integral(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch) -> f64 {
+    let (min, max) = (var.minimum, var.maximum);
+    let mut sampled = |samples: &Option<Samples>, mu: &mut Vec<f64>| -> Option<usize> {
+        let s = samples.as_ref()?;
+        aggregate(s, var, acts, ctx, mu, &mut scratch.grouped);
+        Some(s.xs.len())
+    };
+    // No samples means an infinite range, where fuzzylite answers NaN.
+    let up = if matches!(d, Defuzzifier::LargestOfMaximum(_)) { None } else { sampled(&plan.ascending, &mut scratch.mu_up) };
+    let down = if matches!(d, Defuzzifier::LargestOfMaximum(_) | Defuzzifier::Bisector(_)) {
+        sampled(&plan.descending, &mut scratch.mu_down)
+    } else {
+        None
+    };
+    let ascending = |n: usize| (&scratch.mu_up[..n], &plan.ascending.as_ref().map_or(&[][..], |s| &s.xs[..])[..n]);
+    let descending = |n: usize| (&scratch.mu_down[..n], &plan.descending.as_ref().map_or(&[][..], |s| &s.xs[..])[..n]);
+    match (d, up, down) {
+        (Defuzzifier::Centroid(_), Some(n), _) => {
+            let (mu, xs) = ascending(n);
+            let (mut area, mut moment) = (0.0, 0.0);
+            for (&y, &x) in mu.iter().zip(xs) {
+                moment += y * x;
+                area += y;
+            }
+            moment / area
+        }
+        (Defuzzifier::SmallestOfMaximum(_), Some(n), _) => first_maximum(ascending(n), min),
+        (Defuzzifier::LargestOfMaximum(_), _, Some(n)) => first_maximum(descending(n), max),
+        (Defuzzifier::MeanOfMaximum(_), Some(n), _) => {
+            let (mu, xs) = ascending(n);
+            let (mut ymax, mut lo, mut hi, mut plateau) = (-1.0, min, max, false);
+            for (&y, &x) in mu.iter().zip(xs) {
+                if is_gt(y, ymax) {
+                    ymax = y;
+                    lo = x;
+                    hi = x;
+                    plateau = true;
+                } else if plateau && ops::is_eq(y, ymax) {
+                    hi = x;
+                } else if ops::is_lt(y, ymax) {
+                    plateau = false;
+                }
+            }
+            0.5 * (hi + lo)
+        }
+        (Defuzzifier::Bisector(_), Some(n), Some(_)) => bisector(ascending(n), descending(n), min, max),
+        _ => f64::NAN,
+    }
+}
+
+/// The first sample, in walking order, whose membership exceeds all before it by the tolerance.
+fn first_maximum((mu, xs): (&[f64], &[f64]), fallback: f64) -> f64 {
+    let (mut ymax, mut best) = (-1.0, fallback);
+    for (&y, &x) in mu.iter().zip(xs) {
+        if is_gt(y, ymax) {
+            ymax = y;
+            best = x;
+        }
+    }
+    best
+}
+
 /// Grows areas from both ends, always extending the smaller one, as fuzzylite does.
-fn bisector(mu_up: &[f64], xs_up: &[f64], mu_down: &[f64], xs_down: &[f64], min: f64, max: f64) -> f64 {
+fn bisector((mu_up, xs_up): (&[f64], &[f64]), (mu_down, xs_down): (&[f64], &[f64]), min: f64, max: f64) -> f64 {
     let (mut left, mut right) = (0usize, 0usize);
     let (mut left_area, mut right_area) = (0.0, 0.0);
     let (mut x_left, mut x_right) = (min, max);

@@ -19,9 +19,6 @@ pub(crate) struct State {
     scratch: Scratch,
 }
 
-/// Largest resolution accepted, to keep the tabulated terms within memory.
-pub const MAX_RESOLUTION: usize = 1_000_000;
-
 #[derive(Clone, Debug)]
 pub struct Engine {
     pub(crate) model: Model,
@@ -32,17 +29,14 @@ pub struct Engine {
 impl Engine {
     pub fn new(model: Model) -> Result<Engine, String> {
         model.validate()?;
-        let plans = model.outputs.iter().map(OutputPlan::new).collect::<Result<Vec<_>, _>>()?;
+        let plans: Vec<OutputPlan> = model.outputs.iter().map(OutputPlan::new).collect();
         let max_rules = model.blocks.iter().map(|b| b.rules.len()).max().unwrap_or(0);
         let state = State {
             inputs: vec![f64::NAN; model.inputs.len()],
             outputs: vec![f64::NAN; model.outputs.len()],
             previous: vec![f64::NAN; model.outputs.len()],
-            fuzzy: model
-                .outputs
-                .iter()
-                .enumerate()
-                .map(|(o, _)| {
+            fuzzy: (0..model.outputs.len())
+                .map(|o| {
                     let n = model.blocks.iter().flat_map(|b| &b.rules).flat_map(|r| &r.consequent).filter(|c| c.output == o).count();
                     Vec::with_capacity(n)
                 })
@@ -89,7 +83,8 @@ impl Engine {
         }
     }
 
-    /// One evaluation: sets all inputs, processes, copies all outputs.
+    /// One evaluation: sets the first `inputs.len()` inputs (others keep their values),
+    /// processes, and copies as many outputs as `outputs` holds.
     pub fn evaluate(&mut self, inputs: &[f64], outputs: &mut [f64]) {
         for (i, &x) in inputs.iter().enumerate().take(self.model.inputs.len()) {
             self.set_input(i, x);

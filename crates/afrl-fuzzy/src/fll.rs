@@ -95,8 +95,8 @@ fn parse_defuzzifier(v: &str, line: usize) -> Result<Option<Defuzzifier>, FllErr
             None => Defuzzifier::DEFAULT_RESOLUTION,
             Some(p) => {
                 let r = parse_num(p, line, "resolution")?;
-                if !(1.0..=crate::engine::MAX_RESOLUTION as f64).contains(&r) || r.fract() != 0.0 {
-                    return err(line, format!("resolution must be a whole number from 1 to {}, found <{p}>", crate::engine::MAX_RESOLUTION));
+                if !(1.0..=Defuzzifier::MAX_RESOLUTION as f64).contains(&r) || r.fract() != 0.0 {
+                    return err(line, format!("resolution must be a whole number from 1 to {}, found <{p}>", Defuzzifier::MAX_RESOLUTION));
                 }
                 r as usize
             }

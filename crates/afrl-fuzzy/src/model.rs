@@ -36,6 +36,8 @@ pub enum Defuzzifier {
 impl Defuzzifier {
     /// fuzzylite's default number of samples for integral defuzzifiers.
     pub const DEFAULT_RESOLUTION: usize = 100;
+    /// Largest resolution accepted, to keep the tabulated terms within memory.
+    pub const MAX_RESOLUTION: usize = 1_000_000;
 
     pub fn resolution(&self) -> Option<usize> {
         match *self {
@@ -228,8 +230,12 @@ impl Model {
         }
         for o in &self.outputs {
             if let Some(r) = o.defuzzifier.and_then(|d| d.resolution()) {
-                if r == 0 {
-                    return Err(format!("defuzzifier of <{}> needs a resolution of at least 1", o.name));
+                if r == 0 || r > Defuzzifier::MAX_RESOLUTION {
+                    return Err(format!(
+                        "resolution {r} of <{}> is outside 1..={}",
+                        o.name,
+                        Defuzzifier::MAX_RESOLUTION
+                    ));
                 }
             }
         }
