@@ -3,7 +3,7 @@
 
 use crate::model::{Defuzzifier, OutputVariable, WeightedType};
 use crate::norm::{SNorm, TNorm};
-use crate::ops::{self, is_gt};
+use crate::ops;
 use crate::term::Ctx;
 
 /// A term of an output variable activated by a rule in the current cycle.
@@ -25,48 +25,38 @@ pub(crate) struct Samples {
     mergeable: bool,
 }
 
+/// Sample points x = min + (i + 0.5)·dx of an integral defuzzifier, as fuzzylite walks them;
+/// `None` for weighted defuzzifiers and infinite ranges.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct OutputPlan {
-    /// x = min + (i + 0.5) dx, the order fuzzylite walks for Centroid, SOM, MOM and Bisector.
-    ascending: Option<Samples>,
-    /// x = max - (i + 0.5) dx, walked by LOM and by the right half of Bisector.
-    descending: Option<Samples>,
-}
+pub(crate) struct OutputPlan(Option<Samples>);
 
 /// Buffers reused by every evaluation.
 #[derive(Clone, Debug)]
 pub(crate) struct Scratch {
-    mu_up: Vec<f64>,
-    mu_down: Vec<f64>,
+    mu: Vec<f64>,
+    /// Bisector's normalised cumulative areas.
+    work: Vec<f64>,
     /// Per output term: combined degree (NaN = not activated) or merged clip level.
     grouped: Vec<f64>,
 }
 
 impl Scratch {
     pub fn new(plans: &[OutputPlan], outputs: &[OutputVariable]) -> Scratch {
-        let res = plans.iter().filter_map(|p| p.ascending.as_ref()).map(|s| s.xs.len()).max().unwrap_or(0);
+        let res = plans.iter().filter_map(|p| p.0.as_ref()).map(|s| s.xs.len()).max().unwrap_or(0);
         let terms = outputs.iter().map(|o| o.terms.len()).max().unwrap_or(0);
-        Scratch { mu_up: vec![0.0; res], mu_down: vec![0.0; res], grouped: vec![f64::NAN; terms] }
+        Scratch { mu: vec![0.0; res], work: vec![0.0; res], grouped: vec![f64::NAN; terms] }
     }
 }
 
 impl OutputPlan {
     /// Resolutions are bounded by `Model::validate`.
     pub fn new(o: &OutputVariable) -> OutputPlan {
-        let mut plan = OutputPlan::default();
-        let Some(d) = o.defuzzifier else { return plan };
-        let Some(res) = d.resolution() else { return plan };
-        // fuzzylite answers NaN for an infinite range; no samples then.
-        if (o.minimum + o.maximum).is_finite() {
-            let dx = (o.maximum - o.minimum) / res as f64;
-            let up = (0..res).map(|i| o.minimum + (i as f64 + 0.5) * dx).collect();
-            plan.ascending = Some(tabulate(o, up));
-            if matches!(d, Defuzzifier::Bisector(_) | Defuzzifier::LargestOfMaximum(_)) {
-                let down = (0..res).map(|i| o.maximum - (i as f64 + 0.5) * dx).collect();
-                plan.descending = Some(tabulate(o, down));
-            }
-        }
-        plan
+        let res = match o.defuzzifier.and_then(|d| d.resolution()) {
+            Some(res) if (o.minimum + o.maximum).is_finite() => res,
+            _ => return OutputPlan(None),
+        };
+        let dx = (o.maximum - o.minimum) / res as f64;
+        OutputPlan(Some(tabulate(o, (0..res).map(|i| o.minimum + (i as f64 + 0.5) * dx).collect())))
     }
 }
 
@@ -224,84 +214,75 @@ pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan,
     }
 }
 
-/// Centroid, Bisector and the maximum defuzzifiers over the sampled aggregated membership.
+/// Centroid, Bisector and the maximum defuzzifiers over the sampled aggregated membership, as
+/// fuzzylite 7 computes them (exact comparisons; LOM is the last and MOM the mean of all
+/// samples at the maximum).
 fn integral(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch) -> f64 {
-    let (min, max) = (var.minimum, var.maximum);
-    let mut sampled = |samples: &Option<Samples>, mu: &mut Vec<f64>| -> Option<usize> {
-        let s = samples.as_ref()?;
-        aggregate(s, var, acts, ctx, mu, &mut scratch.grouped);
-        Some(s.xs.len())
-    };
     // No samples means an infinite range, where fuzzylite answers NaN.
-    let up = if matches!(d, Defuzzifier::LargestOfMaximum(_)) { None } else { sampled(&plan.ascending, &mut scratch.mu_up) };
-    let down = if matches!(d, Defuzzifier::LargestOfMaximum(_) | Defuzzifier::Bisector(_)) {
-        sampled(&plan.descending, &mut scratch.mu_down)
-    } else {
-        None
-    };
-    let ascending = |n: usize| (&scratch.mu_up[..n], &plan.ascending.as_ref().map_or(&[][..], |s| &s.xs[..])[..n]);
-    let descending = |n: usize| (&scratch.mu_down[..n], &plan.descending.as_ref().map_or(&[][..], |s| &s.xs[..])[..n]);
-    match (d, up, down) {
-        (Defuzzifier::Centroid(_), Some(n), _) => {
-            let (mu, xs) = ascending(n);
+    let Some(samples) = &plan.0 else { return f64::NAN };
+    aggregate(samples, var, acts, ctx, &mut scratch.mu, &mut scratch.grouped);
+    let xs = &samples.xs[..];
+    let mu = &scratch.mu[..xs.len()];
+    let points = mu.iter().copied().zip(xs.iter().copied());
+    match d {
+        Defuzzifier::Centroid(_) => {
             let (mut area, mut moment) = (0.0, 0.0);
-            for (&y, &x) in mu.iter().zip(xs) {
+            for (y, x) in points {
                 moment += y * x;
                 area += y;
             }
             moment / area
         }
-        (Defuzzifier::SmallestOfMaximum(_), Some(n), _) => first_maximum(ascending(n), min),
-        (Defuzzifier::LargestOfMaximum(_), _, Some(n)) => first_maximum(descending(n), max),
-        (Defuzzifier::MeanOfMaximum(_), Some(n), _) => {
-            let (mu, xs) = ascending(n);
-            let (mut ymax, mut lo, mut hi, mut plateau) = (-1.0, min, max, false);
-            for (&y, &x) in mu.iter().zip(xs) {
-                if is_gt(y, ymax) {
+        Defuzzifier::SmallestOfMaximum(_) | Defuzzifier::LargestOfMaximum(_) => {
+            let last = matches!(d, Defuzzifier::LargestOfMaximum(_));
+            let (mut ymax, mut best) = (f64::NEG_INFINITY, f64::NAN);
+            for (y, x) in points {
+                if y > ymax || (last && y == ymax) {
                     ymax = y;
-                    lo = x;
-                    hi = x;
-                    plateau = true;
-                } else if plateau && ops::is_eq(y, ymax) {
-                    hi = x;
-                } else if ops::is_lt(y, ymax) {
-                    plateau = false;
+                    best = x;
                 }
             }
-            0.5 * (hi + lo)
+            best
         }
-        (Defuzzifier::Bisector(_), Some(n), Some(_)) => bisector(ascending(n), descending(n), min, max),
+        Defuzzifier::MeanOfMaximum(_) => {
+            let (mut ymax, mut sum, mut count) = (f64::NEG_INFINITY, 0.0, 0usize);
+            for (y, x) in points {
+                if y > ymax {
+                    (ymax, sum, count) = (y, x, 1);
+                } else if y == ymax {
+                    sum += x;
+                    count += 1;
+                }
+            }
+            sum / count as f64
+        }
+        Defuzzifier::Bisector(_) => bisector(mu, xs, &mut scratch.work[..xs.len()]),
         _ => f64::NAN,
     }
 }
 
-/// The first sample, in walking order, whose membership exceeds all before it by the tolerance.
-fn first_maximum((mu, xs): (&[f64], &[f64]), fallback: f64) -> f64 {
-    let (mut ymax, mut best) = (-1.0, fallback);
-    for (&y, &x) in mu.iter().zip(xs) {
-        if is_gt(y, ymax) {
-            ymax = y;
-            best = x;
+/// Mean of the samples where the cumulative area is closest to half of the total.
+fn bisector(mu: &[f64], xs: &[f64], distance: &mut [f64]) -> f64 {
+    let mut total = 0.0;
+    for (d, &y) in distance.iter_mut().zip(mu) {
+        if y.is_finite() {
+            total += y;
+        }
+        *d = total;
+    }
+    let mut closest = f64::INFINITY;
+    for d in distance.iter_mut() {
+        *d = (*d / total - 0.5).abs();
+        if *d < closest {
+            closest = *d;
         }
     }
-    best
-}
-
-/// Grows areas from both ends, always extending the smaller one, as fuzzylite does.
-fn bisector((mu_up, xs_up): (&[f64], &[f64]), (mu_down, xs_down): (&[f64], &[f64]), min: f64, max: f64) -> f64 {
-    let (mut left, mut right) = (0usize, 0usize);
-    let (mut left_area, mut right_area) = (0.0, 0.0);
-    let (mut x_left, mut x_right) = (min, max);
-    for _ in 0..xs_up.len() {
-        if ops::is_le(left_area, right_area) {
-            x_left = xs_up[left];
-            left_area += mu_up[left];
-            left += 1;
-        } else {
-            x_right = xs_down[right];
-            right_area += mu_down[right];
-            right += 1;
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (&d, &x) in distance.iter().zip(xs) {
+        if d == closest {
+            sum += x;
+            count += 1;
         }
     }
-    (left_area * x_right + right_area * x_left) / (left_area + right_area)
+    sum / count as f64
 }

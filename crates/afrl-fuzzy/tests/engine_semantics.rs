@@ -36,9 +36,14 @@ fn maximum_defuzzifiers_and_bisector_by_hand() {
     assert!(close(y("MeanOfMaximum 100", 0.75), 9.0, 1e-12));
     assert!(close(y("SmallestOfMaximum 100", 0.75), 8.05, 1e-12));
     assert!(close(y("LargestOfMaximum 100", 0.75), 9.95, 1e-12));
-    // Half of the area 0.75*2 + 0.25*2 lies left of 1/0.75 = 4/3; the sampled bisector is
-    // within one sample of it.
-    assert!(close(y("Bisector 100", 0.25), 4.0 / 3.0, 0.1), "{}", y("Bisector 100", 0.25));
+    // Equal clips: the maximum is on both plateaus; MOM averages all 40 samples.
+    assert!(close(y("MeanOfMaximum 100", 0.5), 5.0, 1e-12));
+    assert!(close(y("SmallestOfMaximum 100", 0.5), 0.05, 1e-12));
+    assert!(close(y("LargestOfMaximum 100", 0.5), 9.95, 1e-12));
+    // Total area 20 * 0.75 + 20 * 0.25 = 20 samples' worth; after 13 samples of A the cumulative
+    // area is 9.75 (|9.75/20 - 0.5| = 0.0125), after 14 it is 10.5 (0.025): the 13th sample,
+    // x = 1.25. The continuous bisector is 1/0.75 = 4/3.
+    assert!(close(y("Bisector 100", 0.25), 1.25, 1e-12), "{}", y("Bisector 100", 0.25));
     assert!(close(y("Bisector 1000", 0.25), 4.0 / 3.0, 0.01));
     // Product implication scales the rectangles: same centroid.
     let mut p = engine_from_fll(&HAND.replace("implication: Minimum", "implication: AlgebraicProduct")).unwrap();
