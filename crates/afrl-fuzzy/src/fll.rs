@@ -188,6 +188,33 @@ fn parse_term(v: &str, line: usize) -> Result<Term, FllError> {
     Ok(Term { name, shape, height })
 }
 
+/// Keys that input and output variables share; `Ok(false)` when `key` is none of them.
+/// Function terms are noted with their line, to be resolved once every variable is known.
+fn variable_key(
+    v: &mut Variable,
+    var: VarRef,
+    key: &str,
+    value: &str,
+    line: usize,
+    functions: &mut Vec<(usize, VarRef, usize)>,
+) -> Result<bool, FllError> {
+    match key {
+        "description" => v.description = value.to_string(),
+        "enabled" => v.enabled = parse_bool(value, line)?,
+        "range" => (v.minimum, v.maximum) = parse_range(value, line)?,
+        "lock-range" => v.lock_range = parse_bool(value, line)?,
+        "term" => {
+            let t = parse_term(value, line)?;
+            if matches!(t.shape, Shape::Function { .. }) {
+                functions.push((line, var, v.terms.len()));
+            }
+            v.terms.push(t);
+        }
+        _ => return Ok(false),
+    }
+    Ok(true)
+}
+
 /// Reads an engine from FLL text. Rules and function terms are resolved after every variable is
 /// known, so the order of sections does not matter.
 pub fn parse(text: &str) -> Result<Model, FllError> {
@@ -217,32 +244,12 @@ pub fn parse(text: &str) -> Result<Model, FllError> {
             }
             "InputVariable" => {
                 section = Section::Input;
-                model.inputs.push(InputVariable {
-                    name: valid_name(value),
-                    description: String::new(),
-                    enabled: true,
-                    minimum: f64::NEG_INFINITY,
-                    maximum: f64::INFINITY,
-                    lock_range: false,
-                    terms: vec![],
-                });
+                model.inputs.push(Variable::new(valid_name(value)));
                 continue;
             }
             "OutputVariable" => {
                 section = Section::Output;
-                model.outputs.push(OutputVariable {
-                    name: valid_name(value),
-                    description: String::new(),
-                    enabled: true,
-                    minimum: f64::NEG_INFINITY,
-                    maximum: f64::INFINITY,
-                    lock_range: false,
-                    terms: vec![],
-                    aggregation: None,
-                    defuzzifier: None,
-                    default_value: f64::NAN,
-                    lock_previous: false,
-                });
+                model.outputs.push(OutputVariable::new(valid_name(value)));
                 continue;
             }
             "RuleBlock" => {
@@ -267,43 +274,24 @@ pub fn parse(text: &str) -> Result<Model, FllError> {
                 _ => return err(line, format!("unknown key <{key}> outside any variable or rule block")),
             },
             Section::Input => {
-                let n = model.inputs.len();
-                let Some(v) = model.inputs.last_mut() else { return err(line, "no input variable open") };
-                match key {
-                    "description" => v.description = value.to_string(),
-                    "enabled" => v.enabled = parse_bool(value, line)?,
-                    "range" => (v.minimum, v.maximum) = parse_range(value, line)?,
-                    "lock-range" => v.lock_range = parse_bool(value, line)?,
-                    "term" => {
-                        let t = parse_term(value, line)?;
-                        if matches!(t.shape, Shape::Function { .. }) {
-                            functions.push((line, VarRef::Input(n - 1), v.terms.len()));
-                        }
-                        v.terms.push(t);
-                    }
-                    _ => return err(line, format!("unknown key <{key}> in InputVariable")),
+                let i = model.inputs.len() - 1;
+                if !variable_key(&mut model.inputs[i], VarRef::Input(i), key, value, line, &mut functions)? {
+                    return err(line, format!("unknown key <{key}> in InputVariable"));
                 }
             }
             Section::Output => {
-                let n = model.outputs.len();
-                let Some(v) = model.outputs.last_mut() else { return err(line, "no output variable open") };
+                let o = model.outputs.len() - 1;
+                let v = &mut model.outputs[o];
                 match key {
-                    "description" => v.description = value.to_string(),
-                    "enabled" => v.enabled = parse_bool(value, line)?,
-                    "range" => (v.minimum, v.maximum) = parse_range(value, line)?,
-                    "lock-range" => v.lock_range = parse_bool(value, line)?,
                     "aggregation" | "accumulation" => v.aggregation = parse_snorm(value, line)?,
                     "defuzzifier" => v.defuzzifier = parse_defuzzifier(value, line)?,
                     "default" => v.default_value = parse_num(value, line, "default")?,
                     "lock-previous" | "lock-valid" => v.lock_previous = parse_bool(value, line)?,
-                    "term" => {
-                        let t = parse_term(value, line)?;
-                        if matches!(t.shape, Shape::Function { .. }) {
-                            functions.push((line, VarRef::Output(n - 1), v.terms.len()));
+                    _ => {
+                        if !variable_key(v, VarRef::Output(o), key, value, line, &mut functions)? {
+                            return err(line, format!("unknown key <{key}> in OutputVariable"));
                         }
-                        v.terms.push(t);
                     }
-                    _ => return err(line, format!("unknown key <{key}> in OutputVariable")),
                 }
             }
             Section::Block => {
@@ -410,30 +398,31 @@ pub fn write(model: &Model) -> String {
     if !model.description.is_empty() {
         let _ = writeln!(s, "description: {}", one_line(&model.description));
     }
-    let head = |s: &mut String, kind: &str, name: &str, description: &str, enabled: bool, min: f64, max: f64, lock: bool| {
-        let _ = writeln!(s, "{kind}: {name}");
-        if !description.is_empty() {
-            let _ = writeln!(s, "  description: {}", one_line(description));
+    let head = |s: &mut String, kind: &str, v: &Variable| {
+        let _ = writeln!(s, "{kind}: {}", v.name);
+        if !v.description.is_empty() {
+            let _ = writeln!(s, "  description: {}", one_line(&v.description));
         }
-        let _ = writeln!(s, "  enabled: {enabled}");
-        let _ = writeln!(s, "  range: {} {}", fmt_number(min), fmt_number(max));
-        let _ = writeln!(s, "  lock-range: {lock}");
+        let _ = writeln!(s, "  enabled: {}", v.enabled);
+        let _ = writeln!(s, "  range: {} {}", fmt_number(v.minimum), fmt_number(v.maximum));
+        let _ = writeln!(s, "  lock-range: {}", v.lock_range);
     };
-    for v in &model.inputs {
-        head(&mut s, "InputVariable", &v.name, &v.description, v.enabled, v.minimum, v.maximum, v.lock_range);
+    let terms = |s: &mut String, v: &Variable| {
         for t in &v.terms {
             let _ = writeln!(s, "  term: {}", term_line(t));
         }
+    };
+    for v in &model.inputs {
+        head(&mut s, "InputVariable", v);
+        terms(&mut s, v);
     }
     for v in &model.outputs {
-        head(&mut s, "OutputVariable", &v.name, &v.description, v.enabled, v.minimum, v.maximum, v.lock_range);
+        head(&mut s, "OutputVariable", v);
         let _ = writeln!(s, "  aggregation: {}", v.aggregation.map_or("none", |a| a.name()));
         let _ = writeln!(s, "  defuzzifier: {}", defuzzifier_text(v.defuzzifier));
         let _ = writeln!(s, "  default: {}", fmt_number(v.default_value));
         let _ = writeln!(s, "  lock-previous: {}", v.lock_previous);
-        for t in &v.terms {
-            let _ = writeln!(s, "  term: {}", term_line(t));
-        }
+        terms(&mut s, v);
     }
     for b in &model.blocks {
         let _ = writeln!(s, "RuleBlock: {}", one_line(&b.name));

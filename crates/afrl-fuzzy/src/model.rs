@@ -4,8 +4,9 @@ use crate::hedge::Hedge;
 use crate::norm::{SNorm, TNorm};
 use crate::term::Term;
 
+/// What input and output variables have in common; an input variable is just this.
 #[derive(Clone, Debug, PartialEq)]
-pub struct InputVariable {
+pub struct Variable {
     pub name: String,
     pub description: String,
     pub enabled: bool,
@@ -14,6 +15,23 @@ pub struct InputVariable {
     pub lock_range: bool,
     pub terms: Vec<Term>,
 }
+
+impl Variable {
+    /// fuzzylite's defaults: enabled, unbounded range, no lock, no terms.
+    pub fn new(name: impl Into<String>) -> Variable {
+        Variable {
+            name: name.into(),
+            description: String::new(),
+            enabled: true,
+            minimum: f64::NEG_INFINITY,
+            maximum: f64::INFINITY,
+            lock_range: false,
+            terms: vec![],
+        }
+    }
+}
+
+pub type InputVariable = Variable;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WeightedType {
@@ -63,19 +81,34 @@ impl Defuzzifier {
     }
 }
 
+/// A variable the rules conclude on. Dereferences to its [`Variable`] part.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputVariable {
-    pub name: String,
-    pub description: String,
-    pub enabled: bool,
-    pub minimum: f64,
-    pub maximum: f64,
-    pub lock_range: bool,
-    pub terms: Vec<Term>,
+    pub variable: Variable,
     pub aggregation: Option<SNorm>,
     pub defuzzifier: Option<Defuzzifier>,
     pub default_value: f64,
     pub lock_previous: bool,
+}
+
+impl OutputVariable {
+    /// fuzzylite's defaults: no aggregation, no defuzzifier, default NaN, no lock.
+    pub fn new(name: impl Into<String>) -> OutputVariable {
+        OutputVariable { variable: Variable::new(name), aggregation: None, defuzzifier: None, default_value: f64::NAN, lock_previous: false }
+    }
+}
+
+impl std::ops::Deref for OutputVariable {
+    type Target = Variable;
+    fn deref(&self) -> &Variable {
+        &self.variable
+    }
+}
+
+impl std::ops::DerefMut for OutputVariable {
+    fn deref_mut(&mut self) -> &mut Variable {
+        &mut self.variable
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -216,15 +249,10 @@ impl Model {
             }
             names.push(n);
         }
-        let term_lists = self
-            .inputs
-            .iter()
-            .map(|v| (&v.name, &v.terms))
-            .chain(self.outputs.iter().map(|v| (&v.name, &v.terms)));
-        for (var, terms) in term_lists {
-            for (i, t) in terms.iter().enumerate() {
-                if terms[..i].iter().any(|u| u.name == t.name) {
-                    return Err(format!("term <{}> is defined twice in variable <{var}>", t.name));
+        for v in self.inputs.iter().chain(self.outputs.iter().map(|o| &o.variable)) {
+            for (i, t) in v.terms.iter().enumerate() {
+                if v.terms[..i].iter().any(|u| u.name == t.name) {
+                    return Err(format!("term <{}> is defined twice in variable <{}>", t.name, v.name));
                 }
             }
         }

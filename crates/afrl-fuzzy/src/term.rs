@@ -256,27 +256,7 @@ impl Shape {
                 let b = if is_gt(x, mean_b) { (-(x - mean_b) * (x - mean_b) / (2.0 * sd_b * sd_b)).exp() } else { 1.0 };
                 a * b
             }
-            Shape::PiShape { bl, tl, tr, br } => {
-                let s = if is_le(x, bl) {
-                    0.0
-                } else if is_le(x, 0.5 * (bl + tl)) {
-                    2.0 * ((x - bl) / (tl - bl)).powi(2)
-                } else if is_lt(x, tl) {
-                    1.0 - 2.0 * ((x - tl) / (tl - bl)).powi(2)
-                } else {
-                    1.0
-                };
-                let z = if is_le(x, tr) {
-                    1.0
-                } else if is_le(x, 0.5 * (tr + br)) {
-                    1.0 - 2.0 * ((x - tr) / (br - tr)).powi(2)
-                } else if is_lt(x, br) {
-                    2.0 * ((x - br) / (br - tr)).powi(2)
-                } else {
-                    0.0
-                };
-                s * z
-            }
+            Shape::PiShape { bl, tl, tr, br } => s_curve(x, bl, tl) * z_curve(x, tr, br),
             Shape::SigmoidDifference { left, rising, falling, right } => {
                 (logistic(rising, x, left) - logistic(falling, x, right)).abs()
             }
@@ -314,32 +294,40 @@ impl Shape {
                 }
             }
             Shape::Sigmoid { inflection, slope } => logistic(slope, x, inflection),
-            Shape::SShape { start, end } => {
-                if is_le(x, start) {
-                    0.0
-                } else if is_le(x, 0.5 * (start + end)) {
-                    2.0 * ((x - start) / (end - start)).powi(2)
-                } else if is_lt(x, end) {
-                    1.0 - 2.0 * ((x - end) / (end - start)).powi(2)
-                } else {
-                    1.0
-                }
-            }
-            Shape::ZShape { start, end } => {
-                if is_le(x, start) {
-                    1.0
-                } else if is_le(x, 0.5 * (start + end)) {
-                    1.0 - 2.0 * ((x - start) / (end - start)).powi(2)
-                } else if is_lt(x, end) {
-                    2.0 * ((x - end) / (end - start)).powi(2)
-                } else {
-                    0.0
-                }
-            }
+            Shape::SShape { start, end } => s_curve(x, start, end),
+            Shape::ZShape { start, end } => z_curve(x, start, end),
             Shape::Constant { value } => value,
             Shape::Linear { ref coefficients } => linear(coefficients, ctx.inputs),
             Shape::Function { ref expr } => expr.eval(x, ctx.inputs, ctx.outputs),
         }
+    }
+}
+
+/// The smooth step from 0 at `start` to 1 at `end` (SShape; PiShape's rising side).
+#[inline]
+fn s_curve(x: f64, start: f64, end: f64) -> f64 {
+    if is_le(x, start) {
+        0.0
+    } else if is_le(x, 0.5 * (start + end)) {
+        2.0 * ((x - start) / (end - start)).powi(2)
+    } else if is_lt(x, end) {
+        1.0 - 2.0 * ((x - end) / (end - start)).powi(2)
+    } else {
+        1.0
+    }
+}
+
+/// The smooth step from 1 at `start` to 0 at `end` (ZShape; PiShape's falling side).
+#[inline]
+fn z_curve(x: f64, start: f64, end: f64) -> f64 {
+    if is_le(x, start) {
+        1.0
+    } else if is_le(x, 0.5 * (start + end)) {
+        1.0 - 2.0 * ((x - start) / (end - start)).powi(2)
+    } else if is_lt(x, end) {
+        2.0 * ((x - end) / (end - start)).powi(2)
+    } else {
+        0.0
     }
 }
 

@@ -5,6 +5,8 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -62,6 +64,21 @@ fn span(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     if lo == hi { Some((lo - 0.5, hi + 0.5)) } else { Some((lo, hi)) }
 }
 
+type Plane<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Captioned axes with labels and grid, shared by every chart kind.
+fn plane<'a, 'b>(area: &'a DrawingArea<BitMapBackend<'b>, Shift>, chart: &Chart, xr: (f64, f64), yr: (f64, f64)) -> Result<Plane<'a, 'b>, PlotError> {
+    let mut ctx = ChartBuilder::on(area)
+        .caption(chart.title, (FONT, 24))
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(draw_err)?;
+    ctx.configure_mesh().x_desc(chart.x_label).y_desc(chart.y_label).label_style((FONT, 14)).draw().map_err(draw_err)?;
+    Ok(ctx)
+}
+
 /// Draws series as lines with a legend and writes a PNG.
 pub fn line_chart(path: &Path, chart: &Chart, series: &[Series]) -> Result<(), PlotError> {
     ensure_font()?;
@@ -70,19 +87,7 @@ pub fn line_chart(path: &Path, chart: &Chart, series: &[Series]) -> Result<(), P
     let yr = chart.y_range.or_else(|| span(all().map(|p| p.1))).ok_or(PlotError::Empty("no finite y values"))?;
     let root = BitMapBackend::new(path, chart.size).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
-    let mut ctx = ChartBuilder::on(&root)
-        .caption(chart.title, (FONT, 24))
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(draw_err)?;
-    ctx.configure_mesh()
-        .x_desc(chart.x_label)
-        .y_desc(chart.y_label)
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(draw_err)?;
+    let mut ctx = plane(&root, chart, xr, yr)?;
     for (k, s) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
@@ -123,14 +128,7 @@ pub fn heatmap(path: &Path, chart: &Chart, z_label: &str, xs: &[f64], ys: &[f64]
     let (main, bar) = root.split_horizontally(chart.size.0.saturating_sub(110));
     let xr = (xs[0], xs[xs.len() - 1]);
     let yr = (ys[0], ys[ys.len() - 1]);
-    let mut ctx = ChartBuilder::on(&main)
-        .caption(chart.title, (FONT, 24))
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(draw_err)?;
-    ctx.configure_mesh().x_desc(chart.x_label).y_desc(chart.y_label).label_style((FONT, 14)).draw().map_err(draw_err)?;
+    let mut ctx = plane(&main, chart, xr, yr)?;
     let half = |v: &[f64], i: usize| -> (f64, f64) {
         let lo = if i == 0 { v[0] } else { 0.5 * (v[i - 1] + v[i]) };
         let hi = if i + 1 == v.len() { v[i] } else { 0.5 * (v[i] + v[i + 1]) };
