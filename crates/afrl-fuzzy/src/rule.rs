@@ -5,7 +5,10 @@ use crate::hedge::Hedge;
 use crate::model::{Antecedent, Conclusion, Model, Proposition, Rule, VarRef};
 use crate::ops;
 
+/// Bounds on parentheses and on the depth of the antecedent tree (a chain `a and b and ...`
+/// is as deep as it is long), so that evaluating and dropping a rule cannot exhaust the stack.
 const MAX_NESTING: usize = 64;
+const MAX_DEPTH: usize = 512;
 
 pub fn parse_rule(text: &str, model: &Model) -> Result<Rule, String> {
     let spaced = text.replace('(', " ( ").replace(')', " ) ");
@@ -32,7 +35,7 @@ pub fn parse_rule(text: &str, model: &Model) -> Result<Rule, String> {
     if p.tokens.is_empty() {
         return Err("rule has an empty antecedent".into());
     }
-    let antecedent = p.or(0)?;
+    let (antecedent, _) = p.or(0)?;
     if p.pos != p.tokens.len() {
         return Err(format!("unexpected <{}> in antecedent", p.tokens[p.pos]));
     }
@@ -55,31 +58,31 @@ impl<'a> AntecedentParser<'a> {
     fn peek(&self) -> Option<&'a str> {
         self.tokens.get(self.pos).copied()
     }
-    fn or(&mut self, depth: usize) -> Result<Antecedent, String> {
-        let mut lhs = self.and(depth)?;
+    fn or(&mut self, nesting: usize) -> Result<(Antecedent, usize), String> {
+        let mut lhs = self.and(nesting)?;
         while self.peek() == Some("or") {
             self.pos += 1;
-            let rhs = self.and(depth)?;
-            lhs = Antecedent::Or(Box::new(lhs), Box::new(rhs));
+            let rhs = self.and(nesting)?;
+            lhs = join(Antecedent::Or, lhs, rhs)?;
         }
         Ok(lhs)
     }
-    fn and(&mut self, depth: usize) -> Result<Antecedent, String> {
-        let mut lhs = self.primary(depth)?;
+    fn and(&mut self, nesting: usize) -> Result<(Antecedent, usize), String> {
+        let mut lhs = self.primary(nesting)?;
         while self.peek() == Some("and") {
             self.pos += 1;
-            let rhs = self.primary(depth)?;
-            lhs = Antecedent::And(Box::new(lhs), Box::new(rhs));
+            let rhs = self.primary(nesting)?;
+            lhs = join(Antecedent::And, lhs, rhs)?;
         }
         Ok(lhs)
     }
-    fn primary(&mut self, depth: usize) -> Result<Antecedent, String> {
+    fn primary(&mut self, nesting: usize) -> Result<(Antecedent, usize), String> {
         if self.peek() == Some("(") {
-            if depth >= MAX_NESTING {
+            if nesting >= MAX_NESTING {
                 return Err("antecedent nested too deeply".into());
             }
             self.pos += 1;
-            let inner = self.or(depth + 1)?;
+            let inner = self.or(nesting + 1)?;
             if self.next() != Some(")") {
                 return Err("missing <)> in antecedent".into());
             }
@@ -102,7 +105,7 @@ impl<'a> AntecedentParser<'a> {
             if let Some(h) = Hedge::from_name(tok) {
                 hedges.push(h);
                 if h == Hedge::Any {
-                    return Ok(Antecedent::Is(Proposition { var, hedges, term: None }));
+                    return Ok((Antecedent::Is(Proposition { var, hedges, term: None }), 1));
                 }
                 continue;
             }
@@ -112,9 +115,21 @@ impl<'a> AntecedentParser<'a> {
                 .iter()
                 .position(|t| t.name == tok)
                 .ok_or_else(|| format!("variable <{name}> has no term <{tok}>"))?;
-            return Ok(Antecedent::Is(Proposition { var, hedges, term: Some(term) }));
+            return Ok((Antecedent::Is(Proposition { var, hedges, term: Some(term) }), 1));
         }
     }
+}
+
+fn join(
+    op: fn(Box<Antecedent>, Box<Antecedent>) -> Antecedent,
+    (l, dl): (Antecedent, usize),
+    (r, dr): (Antecedent, usize),
+) -> Result<(Antecedent, usize), String> {
+    let depth = 1 + dl.max(dr);
+    if depth > MAX_DEPTH {
+        return Err(format!("antecedent has more than {MAX_DEPTH} levels of <and>/<or>"));
+    }
+    Ok((op(Box::new(l), Box::new(r)), depth))
 }
 
 fn parse_consequent(tokens: &[&str], model: &Model) -> Result<Vec<Conclusion>, String> {

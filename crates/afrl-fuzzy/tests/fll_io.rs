@@ -97,6 +97,19 @@ fn errors_name_line_and_reason() {
 }
 
 #[test]
+fn huge_rules_are_bounded_not_fatal() {
+    let head = "InputVariable: a\n  range: 0 1\n  term: t Ramp 0 1\nOutputVariable: o\n  range: 0 1\n  defuzzifier: WeightedSum\n  term: c Constant 1\nRuleBlock: r\n  conjunction: Minimum\n";
+    let rule = |n: usize| format!("{head}  rule: if {} then o is c\n", vec!["a is t"; n].join(" and "));
+    let mut e = afrl_fuzzy::engine_from_fll(&rule(400)).unwrap();
+    let mut out = [0.0];
+    e.evaluate(&[0.5], &mut out);
+    assert_eq!(out[0], 0.5);
+    assert!(error_of(&rule(100_000)).contains("line 10: antecedent has more than 512 levels"));
+    let nested = format!("{head}  rule: if {}a is t{} then o is c\n", "(".repeat(1000), ")".repeat(1000));
+    assert!(error_of(&nested).contains("line 10: antecedent nested too deeply"));
+}
+
+#[test]
 fn comments_blank_lines_and_legacy_keys_are_accepted() {
     let m = parse(
         "# comment\n\nEngine: e # trailing\nInputVariable: a\n  range: 0 1 # range\n  term: t Ramp 0 1\n\
