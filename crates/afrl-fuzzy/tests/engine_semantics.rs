@@ -201,3 +201,15 @@ fn norms_in_mamdani_aggregation() {
     let (a, b) = (eval1(&mut max, 0.3)[0], eval1(&mut sum, 0.3)[0]);
     assert!(a < 1.0 && b < 1.0 && (a - b).abs() > 1e-4, "{a} {b}");
 }
+
+#[test]
+fn function_consequent_reads_variables_and_the_degree() {
+    // Takagi-Sugeno evaluates a consequent term at the rule's degree w: z = 10a + w, and the
+    // weighted average of one rule is that value.
+    let fll = "Engine: f\nInputVariable: a\n  range: 0 1\n  term: hi Ramp 0 1\n\
+               OutputVariable: z\n  range: 0 20\n  aggregation: none\n  defuzzifier: WeightedAverage TakagiSugeno\n  term: f Function 10 * a + x\n\
+               RuleBlock: r\n  rule: if a is hi then z is f\n";
+    let mut e = engine_from_fll(fll).unwrap();
+    assert!(close(eval1(&mut e, 0.5)[0], 5.5, 1e-12));
+    assert!(close(eval1(&mut e, 0.8)[0], 8.8, 1e-12));
+}
