@@ -154,9 +154,15 @@ fn plot(a: PlotArgs) -> anyhow::Result<()> {
             eprintln!("skipping {kind} <{name}>: its range is not finite");
             continue;
         }
-        let series: Vec<Series> = model.var_terms(var).iter().filter_map(|t| term_series(t, lo, hi, 400)).collect();
+        let mut series = Vec::new();
+        for t in model.var_terms(var) {
+            match term_series(t, lo, hi, 400) {
+                Some(s) => series.push(s),
+                None => eprintln!("not plotting term <{}> of <{name}>: it depends on other variables", t.name),
+            }
+        }
         if series.is_empty() {
-            eprintln!("skipping {kind} <{name}>: its terms depend on other variables");
+            eprintln!("skipping {kind} <{name}>: it has no term that can be drawn");
             continue;
         }
         let path = a.out.join(format!("{kind}_{name}.png"));
