@@ -6,6 +6,18 @@ use crate::engine::Engine;
 ///
 /// Each row keeps its own output and previous values, so lock-previous and functions of output
 /// variables behave per row exactly as N separate engines would. Made by [`Engine::new_batch`].
+///
+/// ```
+/// use afrl_fuzzy::{controllers::STABILITY_SUPERVISOR_FLL, engine_from_fll};
+/// let mut engine = engine_from_fll(STABILITY_SUPERVISOR_FLL).unwrap();
+/// let (error, stability) = (engine.input_index("velocity_error").unwrap(), engine.input_index("stability_index").unwrap());
+/// let mut batch = engine.new_batch(3);
+/// batch.input_mut(error).copy_from_slice(&[0.0, 0.0, 0.9]);
+/// batch.input_mut(stability).copy_from_slice(&[1.0, 0.0, 1.0]);
+/// engine.process_batch(&mut batch);
+/// let penalty = batch.output(engine.output_index("penalty_multiplier").unwrap());
+/// assert!(penalty[0] < 1.0 && penalty[1] > 3.6 && penalty[2] > 3.6);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Batch {
     rows: usize,
