@@ -92,11 +92,6 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
     Ok(cfg)
 }
 
-pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config file {}", path.display()))?;
-    parse_toml(&text).with_context(|| format!("in config file {}", path.display()))
-}
-
 pub fn parse_toml<T: DeserializeOwned>(text: &str) -> Result<T> {
     toml::from_str(text).map_err(|e| anyhow::anyhow!("{}", e.to_string().trim_end()))
 }

@@ -2,10 +2,15 @@
 use clap::{Parser, Subcommand};
 
 mod bench_env;
+mod bench_fuzzy;
 mod config_file;
+mod curves;
+mod fuzzy_cmd;
+mod g1_task;
 mod play;
 mod raster;
 mod terrain_cmd;
+mod train;
 
 #[derive(Parser)]
 #[command(name = "afrl", version, about = "Adaptive fuzzy reward shaping for G1 humanoid locomotion on MuJoCo")]
@@ -16,27 +21,43 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Train a policy with PPO (writes runs/NAME/).
+    Train(train::TrainArgs),
     /// Run a policy on the nominal robot and report survival, distance and tracking.
     Play(play::PlayArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
     Terrain(terrain_cmd::TerrainArgs),
+    /// Fuzzy engines: evaluate FLL files, check them against FLD data, plot them.
+    #[command(subcommand)]
+    Fuzzy(fuzzy_cmd::FuzzyCommand),
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Print the linked MuJoCo version.
+    Version,
 }
 
 #[derive(Subcommand)]
 enum BenchCommand {
     /// Environment transitions/s against bare MuJoCo stepping of the same robots.
     Env(bench_env::BenchEnvArgs),
+    /// Evaluation speed of the stability supervisor, one at a time and batched.
+    Fuzzy(bench_fuzzy::BenchFuzzyArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Train(a) => train::run(a),
         Command::Play(a) => play::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
+        Command::Fuzzy(c) => fuzzy_cmd::run(c),
         Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
+        Command::Bench(BenchCommand::Fuzzy(a)) => bench_fuzzy::run(a),
+        Command::Version => {
+            println!("mujoco {}", afrl_sim::mj::version());
+            Ok(())
+        }
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
