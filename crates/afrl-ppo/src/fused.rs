@@ -4,7 +4,8 @@
 
 use rayon::prelude::*;
 
-use crate::linalg::{elu, give, matmul, take};
+use crate::kernels::elu_inplace;
+use crate::linalg::{add_at_b, give, matmul, take};
 use crate::lstm::{self, LstmTape};
 use crate::params::{ModelSpec, NetSpec};
 
@@ -43,7 +44,7 @@ pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usi
         y.par_chunks_mut(lin.output * 256).for_each(|blk| blk.chunks_mut(lin.output).for_each(|r| r.copy_from_slice(b)));
         matmul(&mut y, input, spec.slice(p, lin.weight), rows, lin.input, lin.output, false, true, true);
         if k < last {
-            y.par_chunks_mut(4096).for_each(|c| c.iter_mut().for_each(|v| *v = elu(*v)));
+            y.par_chunks_mut(4096).for_each(elu_inplace);
             acts.push(y);
         } else {
             out = y;
@@ -65,7 +66,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
             (0, None) => x,
             _ => &tape.acts[k - 1],
         };
-        matmul(&mut grads[off(lin.weight)], &dy, input, lin.output, rows, lin.input, true, false, true);
+        add_at_b(&mut grads[off(lin.weight)], &dy, input, rows, lin.output, lin.input);
         let partial: Vec<Vec<f32>> = dy
             .par_chunks(lin.output * 1024)
             .map(|blk| {

@@ -4,7 +4,8 @@
 use rayon::prelude::*;
 
 use crate::kernels::cell_forward;
-use crate::linalg::{elu, matmul};
+use crate::kernels::elu_inplace;
+use crate::linalg::matmul;
 use crate::params::{LinearSpec, ModelSpec, NetSpec};
 
 /// Recurrent state of one network for every environment (`[n × hidden]` each).
@@ -43,7 +44,7 @@ pub fn linear(spec: &ModelSpec, p: &[f32], lin: &LinearSpec, x: &[f32], n: usize
     }
     matmul(out, x, spec.slice(p, lin.weight), n, lin.input, o, false, true, true);
     if act {
-        out.par_chunks_mut(4096).for_each(|c| c.iter_mut().for_each(|v| *v = elu(*v)));
+        out.par_chunks_mut(4096).for_each(elu_inplace);
     }
 }
 

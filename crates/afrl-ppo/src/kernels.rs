@@ -9,8 +9,10 @@ const LOG2E: f32 = std::f32::consts::LOG2_E;
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.3, 88.3);
-    // round to nearest by the 1.5·2^23 trick: vectorises without SSE4.1's roundps
-    let k = (x * LOG2E + 12_582_912.0) - 12_582_912.0;
+    // Round to nearest by adding 1.5·2^23: the sum's low mantissa bits then hold k as an
+    // integer, so no float-to-int conversion is needed (Rust's saturating `as` does not vectorise).
+    let y = x * LOG2E + 12_582_912.0;
+    let k = y - 12_582_912.0;
     let r = x - k * 0.693_359_4 - k * -2.121_944_4e-4;
     let mut p = 1.987_569_1e-4f32;
     p = p * r + 1.398_199_9e-3;
@@ -19,11 +21,11 @@ pub fn exp(x: f32) -> f32 {
     p = p * r + 1.666_666_5e-1;
     p = p * r + 5.000_000_1e-1;
     let e = p * r * r + r + 1.0;
-    // k ∈ [-126, 128): 2^k built from its exponent bits; split in two factors so k = 128 is fine
-    let ki = k as i32;
+    // k ∈ [-126, 128): 2^k built from its exponent bits, in two factors so that k = 128 works
+    let ki = (y.to_bits() as i32).wrapping_sub(0x4B40_0000);
     let half = ki >> 1;
-    let s1 = f32::from_bits(((half + 127) as u32) << 23);
-    let s2 = f32::from_bits(((ki - half + 127) as u32) << 23);
+    let s1 = f32::from_bits((half.wrapping_add(127) as u32) << 23);
+    let s2 = f32::from_bits((ki.wrapping_sub(half).wrapping_add(127) as u32) << 23);
     e * s1 * s2
 }
 
@@ -80,6 +82,37 @@ fn cell_backward_impl(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mu
             dc[j] = dcj * f[j];
         }
     }
+}
+
+#[inline(always)]
+fn elu_impl(v: &mut [f32]) {
+    // exp(x) − 1 instead of exp_m1: loses relative precision only where |x| < 1e-3, where the
+    // absolute error (~1e-7) is what matters for a hidden activation.
+    v.iter_mut().for_each(|x| *x = if *x > 0.0 { *x } else { exp(*x) - 1.0 });
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn elu_avx512(v: &mut [f32]) {
+    elu_impl(v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn elu_avx2(v: &mut [f32]) {
+    elu_impl(v)
+}
+
+/// ELU (α = 1) in place.
+pub fn elu_inplace(v: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    match simd_level() {
+        // SAFETY: the CPU supports the feature (checked at run time).
+        2 => return unsafe { elu_avx512(v) },
+        1 => return unsafe { elu_avx2(v) },
+        _ => {}
+    }
+    elu_impl(v)
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -30,10 +30,20 @@ pub fn matmul(dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usiz
     }
 }
 
-#[inline]
-pub fn elu(x: f32) -> f32 {
-    if x > 0.0 { x } else { x.exp_m1() }
+/// `dst[m×n] += aᵀ·b` for row-major `a: [rows×m]`, `b: [rows×n]` (weight gradients), computed
+/// as `(bᵀ·a)ᵀ`: with the long reduction over `rows`, gemm streams a row-major right operand
+/// much faster than a transposed left one (~1.5× here).
+pub fn add_at_b(dst: &mut [f32], a: &[f32], b: &[f32], rows: usize, m: usize, n: usize) {
+    let mut t = take(n * m);
+    matmul(&mut t, b, a, n, rows, m, true, false, false);
+    for r in 0..m {
+        for c in 0..n {
+            dst[r * n + c] += t[c * m + r];
+        }
+    }
+    give(t);
 }
+
 
 use std::sync::Mutex;
 

@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use crate::kernels::{cell_backward, cell_forward};
-use crate::linalg::{give, matmul, take, take_zeroed};
+use crate::linalg::{add_at_b, give, matmul, take, take_zeroed};
 use crate::params::{LstmSpec, ModelSpec};
 
 /// Rows per parallel task of the element-wise cell loops.
@@ -104,8 +104,8 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     }
     let rows = t_len * n;
     let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
-    matmul(&mut grads[off(l.w_hh)], &dg, &tape.h[..rows * hd], g4, rows, hd, true, false, true);
-    matmul(&mut grads[off(l.w_ih)], &dg, x, g4, rows, l.input, true, false, true);
+    add_at_b(&mut grads[off(l.w_hh)], &dg, &tape.h[..rows * hd], rows, g4, hd);
+    add_at_b(&mut grads[off(l.w_ih)], &dg, x, rows, g4, l.input);
     // Fixed blocks summed in order: the result must not depend on rayon's work stealing.
     let partial: Vec<Vec<f32>> = dg
         .par_chunks(g4 * 256)
