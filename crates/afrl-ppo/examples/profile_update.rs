@@ -27,36 +27,6 @@ fn main() {
     s.mem_a0 = Some(Memory::zeros(robots, 64));
     s.mem_c0 = Some(Memory::zeros(robots, 64));
     s.compute_returns(&vec![0.0; robots], 0.99, 0.95);
-    {
-        use afrl_ppo::linalg::matmul;
-        let (rows, n) = (25776usize, 1074usize);
-        let x = vec![0.5f32; rows * 64];
-        let w = vec![0.01f32; 256 * 64];
-        let mut g = vec![0.0f32; rows * 256];
-        for _ in 0..2 {
-            let t = Instant::now();
-            matmul(&mut g, &x, &w, rows, 47, 256, false, true, true);
-            let a = t.elapsed();
-            let t = Instant::now();
-            for s in 0..24 {
-                matmul(&mut g[s * n * 256..(s + 1) * n * 256], &x[..n * 64], &w, n, 64, 256, false, true, true);
-            }
-            let b = t.elapsed();
-            let mut dh = vec![0.0f32; n * 64];
-            let t = Instant::now();
-            for s in 0..24 {
-                matmul(&mut dh, &g[s * n * 256..(s + 1) * n * 256], &w, n, 256, 64, false, false, false);
-            }
-            let c = t.elapsed();
-            let mut dw = vec![0.0f32; 256 * 64];
-            let t = Instant::now();
-            matmul(&mut dw, &g, &x, 256, rows, 64, true, false, true);
-            let d = t.elapsed();
-            let gf = |flop: f64, t: std::time::Duration| flop / t.as_secs_f64() / 1e9;
-            println!("x@Wih {:?} ({:.0} GF/s) | 24× h@Whh {:?} ({:.0}) | 24× dG@Whh {:?} ({:.0}) | dG^T@H {:?} ({:.0})",
-                a, gf(2.0 * (rows * 47 * 256) as f64, a), b, gf(2.0 * (24 * n * 64 * 256) as f64, b), c, gf(2.0 * (24 * n * 64 * 256) as f64, c), d, gf(2.0 * (rows * 64 * 256) as f64, d));
-        }
-    }
     let t = Instant::now();
     let mb = l.storage.recurrent_batch(0..robots / 4);
     println!("batch build {:?} (n_seq {})", t.elapsed(), mb.n_seq);
@@ -81,6 +51,3 @@ fn main() {
         println!("graph {:?} loss(fwd) {:?} backward {:?} adam {:?} | actor lstm fwd {:?} bwd {:?}", t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5);
     }
 }
-
-#[allow(dead_code)]
-fn gemm_probe() {}

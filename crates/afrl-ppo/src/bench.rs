@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use crate::config::PpoConfig;
 use crate::inference::{net_step, Memory};
+use crate::linalg::join_halves;
 use crate::params::Dims;
 use crate::ppo::update;
 use crate::runner::Learner;
@@ -47,8 +48,7 @@ pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoEr
     let t0 = Instant::now();
     let mut sink = 0.0f32;
     for _ in 0..steps {
-        let mu = net_step(spec, p, &spec.actor, &obs, num_envs, Some(&mut mem_a));
-        let v = net_step(spec, p, &spec.critic, &cobs, num_envs, Some(&mut mem_c));
+        let (mu, v) = join_halves(|| net_step(spec, p, &spec.actor, &obs, num_envs, Some(&mut mem_a)), || net_step(spec, p, &spec.critic, &cobs, num_envs, Some(&mut mem_c)));
         for m in &mu {
             let z: f32 = rng.sample(StandardNormal);
             sink += m + 0.8 * z;

@@ -21,7 +21,7 @@ pub mod fused;
 pub mod graph;
 pub mod inference;
 mod kernels;
-pub mod linalg;
+mod linalg;
 pub mod lstm;
 pub mod params;
 pub mod ppo;

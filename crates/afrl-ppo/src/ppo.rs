@@ -79,7 +79,7 @@ pub fn adapt_lr(lr: f32, kl: f32, cfg: &PpoConfig) -> f32 {
 }
 
 /// Averages over all gradient steps of one update.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct UpdateStats {
     pub value_loss: f32,
     pub surrogate_loss: f32,

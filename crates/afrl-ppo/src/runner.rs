@@ -10,6 +10,7 @@ use rand_pcg::Pcg64;
 use crate::config::{Arch, PpoConfig};
 use crate::graph::LstmImpl;
 use crate::inference::{net_step, Memory};
+use crate::linalg::join_halves;
 use crate::params::{Dims, ModelSpec};
 use crate::ppo::{update, Adam, UpdateStats};
 use crate::storage::Storage;
@@ -59,7 +60,7 @@ pub trait VecEnv {
 }
 
 /// Statistics of one iteration.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct IterationStats {
     pub iteration: u64,
     pub update: UpdateStats,
@@ -206,8 +207,8 @@ impl Learner {
         let half_log_2pi = 0.5 * (2.0 * std::f32::consts::PI).ln();
         let log_norm: f32 = sigma.iter().map(|s| s.ln() + half_log_2pi).sum();
         for t in 0..self.cfg.num_steps_per_env {
-            let mu = net_step(spec, p, &spec.actor, &ro.obs, n, ro.mem_a.as_mut());
-            let values = net_step(spec, p, &spec.critic, &ro.critic_obs, n, ro.mem_c.as_mut());
+            let (obs, cobs, ma, mc) = (&ro.obs, &ro.critic_obs, &mut ro.mem_a, &mut ro.mem_c);
+            let (mu, values) = join_halves(|| net_step(spec, p, &spec.actor, obs, n, ma.as_mut()), || net_step(spec, p, &spec.critic, cobs, n, mc.as_mut()));
             for e in 0..n {
                 let mut lp = -log_norm;
                 for j in 0..a {

@@ -54,3 +54,22 @@ fn lstm_ppo_learns_point_mass() {
     assert!(untrained < -40.0, "untrained return {untrained} is suspiciously good");
     assert!(trained > -12.0, "trained return {trained} (untrained {untrained}): the task was not learned");
 }
+
+/// The MLP variant (selected by config) learns the same task; without memory it cannot see
+/// its velocity, so it is held to a looser bar.
+#[test]
+fn mlp_ppo_learns_point_mass() {
+    let mut env = PointMass::new(ENVS, EPISODE, 1);
+    let mut cfg = config();
+    cfg.policy.arch = afrl_ppo::Arch::Mlp;
+    cfg.policy.actor_hidden_dims = vec![64, 64];
+    cfg.policy.critic_hidden_dims = vec![64, 64];
+    let mut l = Learner::for_env(cfg, &env).unwrap();
+    let untrained = evaluate(&l);
+    for _ in 0..120 {
+        l.iterate(&mut env).unwrap();
+    }
+    let trained = evaluate(&l);
+    eprintln!("mlp: untrained {untrained:.2} trained {trained:.2}");
+    assert!(trained > untrained + 30.0, "trained return {trained} (untrained {untrained}): the task was not learned");
+}
