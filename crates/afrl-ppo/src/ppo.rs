@@ -53,7 +53,7 @@ pub fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f32 {
     norm
 }
 
-/// Mean KL(old ‖ new) of diagonal Gaussians over a mini-batch (rsl_rl's estimate).
+/// Mean KL(old ‖ new) of diagonal Gaussians over a mini-batch, exactly as rsl_rl estimates it.
 pub fn mean_kl(old_mu: &[f32], old_sigma: &[f32], mu: &[f32], sigma: &[f32]) -> f32 {
     let a = sigma.len();
     let n = mu.len() / a;
@@ -61,7 +61,8 @@ pub fn mean_kl(old_mu: &[f32], old_sigma: &[f32], mu: &[f32], sigma: &[f32]) -> 
     for r in 0..n {
         for j in 0..a {
             let (om, os, m, s) = (old_mu[r * a + j], old_sigma[j], mu[r * a + j], sigma[j]);
-            total += ((s / os).ln() + (os * os + (om - m) * (om - m)) / (2.0 * s * s) - 0.5) as f64;
+            // the 1e-5 inside the log is rsl_rl's
+            total += ((s / os + 1e-5).ln() + (os * os + (om - m) * (om - m)) / (2.0 * s * s) - 0.5) as f64;
         }
     }
     (total / n.max(1) as f64) as f32

@@ -27,3 +27,21 @@ fn gae_matches_hand_computation() {
         assert!((x - (a - mean) / (std + 1e-8)).abs() < 1e-5);
     }
 }
+
+#[test]
+fn kl_and_adaptive_lr_follow_rsl_rl() {
+    use afrl_ppo::ppo::{adapt_lr, mean_kl};
+    use afrl_ppo::PpoConfig;
+    // identical distributions: only rsl_rl's 1e-5 inside the log remains
+    let kl = mean_kl(&[0.1, 0.2], &[0.5, 0.5], &[0.1, 0.2], &[0.5, 0.5]);
+    assert!((kl - 2.0 * (1.0f32 + 1e-5).ln()).abs() < 1e-6, "{kl}");
+    // a shifted mean: (Δμ)² / (2σ²) per dimension
+    let kl = mean_kl(&[0.0], &[0.5], &[0.5], &[0.5]);
+    assert!((kl - (0.25 / 0.5 + (1.0f32 + 1e-5).ln())).abs() < 1e-5, "{kl}");
+    let c = PpoConfig::default();
+    assert_eq!(adapt_lr(1e-3, 0.03, &c), 1e-3 / 1.5);
+    assert_eq!(adapt_lr(1e-3, 0.004, &c), 1e-3 * 1.5);
+    assert_eq!(adapt_lr(1e-3, 0.01, &c), 1e-3);
+    assert_eq!(adapt_lr(1e-5, 1.0, &c), 1e-5);
+    assert_eq!(adapt_lr(9e-3, 0.0001, &c), 1e-2);
+}
