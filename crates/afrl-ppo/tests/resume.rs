@@ -88,3 +88,19 @@ fn export_has_rsl_rl_actor_layout() {
     assert_eq!(got, l.spec.slice(&l.params, l.spec.actor.layers[1].weight));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Same seed, same thread count: bit-identical training at G1 network sizes, where every
+/// matrix product and element-wise kernel takes its multi-threaded path.
+#[test]
+fn same_seed_same_numbers_at_g1_width() {
+    let run = || {
+        let mut env = PointMass::new(1024, 40, 3);
+        let mut l = Learner::for_env(PpoConfig { num_steps_per_env: 24, seed: 8, ..PpoConfig::default() }, &env).unwrap();
+        let stats: Vec<String> = (0..2).map(|_| key(&l.iterate(&mut env).unwrap())).collect();
+        (stats, l.params)
+    };
+    let (s1, p1) = run();
+    let (s2, p2) = run();
+    assert_eq!(s1, s2);
+    assert!(p1 == p2, "parameters differ between identical runs");
+}
