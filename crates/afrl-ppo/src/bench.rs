@@ -27,6 +27,10 @@ pub struct BenchResult {
     pub update_seconds: f64,
     /// The same for the process's first update (buffers not yet allocated).
     pub first_update_seconds: f64,
+    /// CPU time (all threads, user + system) of the steady-state update, where the OS reports
+    /// it (Linux). On a machine shared with other work this stays near the uncontended figure
+    /// (times the thread count) while wall time does not.
+    pub update_cpu_seconds: Option<f64>,
     /// Wall time of the actor and critic forward passes (plus action sampling) for `steps`
     /// steps of `robots` robots, i.e. the policy's share of one rollout.
     pub inference_seconds_per_iteration: f64,
@@ -78,10 +82,13 @@ pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoEr
     // The first update of a process also pays for faulting in its activation buffers, which
     // later iterations reuse; training runs thousands, so the second one is the figure.
     let mut times = [0.0f64; 2];
+    let mut cpu = None;
     for t in &mut times {
+        let c0 = process_cpu_seconds();
         let t1 = Instant::now();
         update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
         *t = t1.elapsed().as_secs_f64();
+        cpu = c0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     }
     Ok(BenchResult {
         robots: num_envs,
@@ -89,6 +96,18 @@ pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoEr
         threads: rayon::current_num_threads(),
         update_seconds: times[1],
         first_update_seconds: times[0],
+        update_cpu_seconds: cpu,
         inference_seconds_per_iteration,
     })
+}
+
+/// utime + stime of this process from /proc/self/stat (clock ticks of 1/100 s on Linux).
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }

@@ -22,20 +22,20 @@ pub enum LstmImpl {
     Fused,
 }
 
-struct FusedRun {
+struct FusedRun<'a> {
     net: NetSpec,
     tape: fused::NetTape,
-    x: Vec<f32>,
+    x: &'a [f32],
     out: Tensor<2>,
 }
 
-/// Parameter leaves of one gradient step.
-pub struct Graph {
+/// Parameter leaves of one gradient step (`'a`: inputs the fused kernels read again in backward).
+pub struct Graph<'a> {
     pub device: Device,
     pub lstm_impl: LstmImpl,
     params: Vec<f32>,
     leaves: Vec<Tensor<1>>,
-    fused: RefCell<Vec<FusedRun>>,
+    fused: RefCell<Vec<FusedRun<'a>>>,
 }
 
 pub fn tensor2(device: &Device, data: &[f32], rows: usize, cols: usize) -> Tensor<2> {
@@ -50,7 +50,7 @@ pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.try_into_vec_as::<f32>().expect("f32 tensor")
 }
 
-impl Graph {
+impl<'a> Graph<'a> {
     /// `device` should have autodiff enabled when gradients are wanted.
     pub fn new(spec: &ModelSpec, params: &[f32], device: &Device, require_grad: bool) -> Self {
         Self::with_lstm(spec, params, device, require_grad, LstmImpl::Burn)
@@ -88,7 +88,7 @@ impl Graph {
         }
         let runs = self.fused.borrow();
         let items: Vec<(&NetSpec, &fused::NetTape, &[f32], Option<Vec<f32>>)> =
-            runs.iter().map(|r| (&r.net, &r.tape, r.x.as_slice(), r.out.grad(&grads).map(to_vec))).collect();
+            runs.iter().map(|r| (&r.net, &r.tape, r.x, r.out.grad(&grads).map(to_vec))).collect();
         let params = &self.params;
         let back = |k: usize| {
             let mut g = vec![0.0f32; spec.total];
@@ -108,23 +108,10 @@ impl Graph {
         out
     }
 
-    /// Runs a network over a time-major padded batch `x` of `t_len × n_seq` rows, starting from
-    /// `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`). Returns `[t_len·n_seq × output]`.
+    /// Runs a network, as burn ops, over a time-major padded batch `x` of `t_len × n_seq` rows,
+    /// starting from `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`). Returns
+    /// `[t_len·n_seq × output]`. (The fused path goes through `ppo_loss` instead.)
     pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>) -> Tensor<2> {
-        if self.lstm_impl == LstmImpl::Fused {
-            let xv = to_vec(x);
-            let (h0, c0) = match mem0 {
-                Some((h, c)) => (Some(to_vec(h)), Some(to_vec(c))),
-                None => (None, None),
-            };
-            let tape = fused::forward(spec, &self.params, net, &xv, t_len, n_seq, h0.as_deref(), c0.as_deref());
-            let mut out = tensor2(&self.device, &tape.out, t_len * n_seq, net.output);
-            if self.device.is_autodiff() {
-                out = out.require_grad();
-            }
-            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x: xv, out: out.clone() });
-            return out;
-        }
         let mut y = match &net.lstm {
             None => x,
             Some(l) => {
@@ -163,7 +150,7 @@ impl Graph {
 
     /// Actor and critic forward through the fused kernels at the same time (CPU path).
     #[allow(clippy::too_many_arguments)]
-    fn fused_pair(&self, spec: &ModelSpec, t_len: usize, n_seq: usize, obs: &[f32], mem_a: &Option<(Vec<f32>, Vec<f32>)>, critic_obs: &[f32], mem_c: &Option<(Vec<f32>, Vec<f32>)>) -> (Tensor<2>, Tensor<2>) {
+    fn fused_pair(&self, spec: &ModelSpec, t_len: usize, n_seq: usize, obs: &'a [f32], mem_a: &Option<(Vec<f32>, Vec<f32>)>, critic_obs: &'a [f32], mem_c: &Option<(Vec<f32>, Vec<f32>)>) -> (Tensor<2>, Tensor<2>) {
         let p = &self.params;
         let run = |net: &NetSpec, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>| {
             let (h0, c0) = match m {
@@ -173,12 +160,12 @@ impl Graph {
             fused::forward(spec, p, net, x, t_len, n_seq, h0, c0)
         };
         let (ta, tc) = join_halves(|| run(&spec.actor, obs, mem_a), || run(&spec.critic, critic_obs, mem_c));
-        let leaf = |net: &NetSpec, tape: fused::NetTape, x: &[f32]| {
+        let leaf = |net: &NetSpec, tape: fused::NetTape, x: &'a [f32]| {
             let mut out = tensor2(&self.device, &tape.out, t_len * n_seq, net.output);
             if self.device.is_autodiff() {
                 out = out.require_grad();
             }
-            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x: x.to_vec(), out: out.clone() });
+            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x, out: out.clone() });
             out
         };
         let a = leaf(&spec.actor, ta, obs);
@@ -210,7 +197,7 @@ fn mem(device: &Device, m: &Option<(Vec<f32>, Vec<f32>)>, n: usize) -> Option<(T
 }
 
 /// rsl_rl's PPO loss: clipped surrogate + value_coef · (clipped) value loss − entropy_coef · entropy.
-pub fn ppo_loss(g: &Graph, spec: &ModelSpec, mb: &MiniBatch, cfg: &PpoConfig) -> Loss {
+pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &PpoConfig) -> Loss {
     let dev = &g.device;
     let d = &spec.dims;
     let n = mb.len();

@@ -3,6 +3,7 @@
 //! Layout is time-major: transition `(t, e)` lives at row `t·E + e`.
 
 use rand::seq::SliceRandom;
+use rayon::prelude::*;
 use rand::Rng;
 
 use crate::inference::Memory;
@@ -251,7 +252,7 @@ impl Storage {
     pub fn epoch_batches(&self, recurrent: bool, n: usize, rng: &mut impl Rng) -> Vec<MiniBatch> {
         if recurrent {
             let per = self.envs / n;
-            (0..n).map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
+            (0..n).into_par_iter().map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
         } else {
             let total = self.steps * self.envs;
             let mut perm: Vec<usize> = (0..total).collect();
