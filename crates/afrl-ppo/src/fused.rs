@@ -27,6 +27,7 @@ impl Drop for NetTape {
 }
 
 /// Forward over `t_len × n_seq` time-major rows of `x`.
+#[allow(clippy::too_many_arguments)]
 pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usize, n_seq: usize, h0: Option<&[f32]>, c0: Option<&[f32]>) -> NetTape {
     let rows = t_len * n_seq;
     let lstm = net.lstm.as_ref().map(|l| lstm::forward(spec, p, l, x, t_len, n_seq, h0, c0));

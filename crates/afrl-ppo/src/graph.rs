@@ -29,6 +29,9 @@ struct FusedRun<'a> {
     out: Tensor<2>,
 }
 
+/// (network, its tape, its input, dL/d(output)) of one fused run.
+type BackwardItem<'r> = (&'r NetSpec, &'r fused::NetTape, &'r [f32], Option<Vec<f32>>);
+
 /// Parameter leaves of one gradient step (`'a`: inputs the fused kernels read again in backward).
 pub struct Graph<'a> {
     pub device: Device,
@@ -87,7 +90,7 @@ impl<'a> Graph<'a> {
             }
         }
         let runs = self.fused.borrow();
-        let items: Vec<(&NetSpec, &fused::NetTape, &[f32], Option<Vec<f32>>)> =
+        let items: Vec<BackwardItem> =
             runs.iter().map(|r| (&r.net, &r.tape, r.x, r.out.grad(&grads).map(to_vec))).collect();
         let params = &self.params;
         let back = |k: usize| {

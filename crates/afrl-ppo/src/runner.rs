@@ -180,6 +180,7 @@ impl Learner {
     }
 
     /// One iteration: collect `num_steps_per_env` transitions per environment, then update.
+    #[allow(clippy::needless_range_loop)]
     pub fn iterate<E: VecEnv + ?Sized>(&mut self, env: &mut E) -> Result<IterationStats, PpoError> {
         self.check_env(env)?;
         let t0 = Instant::now();

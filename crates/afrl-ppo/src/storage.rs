@@ -114,11 +114,12 @@ impl Storage {
         }
     }
 
-    fn row<'a>(v: &'a mut [f32], t: usize, width: usize, envs: usize) -> &'a mut [f32] {
+    fn row(v: &mut [f32], t: usize, width: usize, envs: usize) -> &mut [f32] {
         &mut v[t * envs * width..(t + 1) * envs * width]
     }
 
     /// Stores step `t`'s observations, actions and policy outputs.
+    #[allow(clippy::too_many_arguments)]
     pub fn add(&mut self, t: usize, obs: &[f32], critic_obs: &[f32], actions: &[f32], values: &[f32], log_prob: &[f32], mu: &[f32]) {
         let e = self.envs;
         Self::row(&mut self.obs, t, self.num_obs, e).copy_from_slice(obs);
@@ -132,6 +133,7 @@ impl Storage {
 
     /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
     /// then normalised over the whole batch (rsl_rl v1.0.2), with the unbiased std.
+    #[allow(clippy::needless_range_loop)]
     pub fn compute_returns(&mut self, last_values: &[f32], gamma: f32, lam: f32) {
         let (steps, envs) = (self.steps, self.envs);
         for e in 0..envs {

@@ -49,8 +49,8 @@ fn lstm_ppo_learns_point_mass() {
     }
     let trained = evaluate(&l);
     eprintln!("untrained {untrained:.2} trained {trained:.2}");
-    // A policy that stops where it starts scores about -60 and the untrained one about -70;
-    // reaching the goal from ~1.2 m at 2 m/s² and stopping on it scores about -7.
+    // Doing nothing scores about -52 (mean start-goal distance 1.04 m for 50 steps); reaching
+    // the goal at 2 m/s² and stopping on it scores about -7.
     assert!(untrained < -40.0, "untrained return {untrained} is suspiciously good");
     assert!(trained > -12.0, "trained return {trained} (untrained {untrained}): the task was not learned");
 }
