@@ -104,3 +104,31 @@ fn same_seed_same_numbers_at_g1_width() {
     assert_eq!(s1, s2);
     assert!(p1 == p2, "parameters differ between identical runs");
 }
+
+/// Recurrent states carry over from one iteration to the next and are zero where an episode
+/// has just ended; the next rollout stores exactly that state as its starting point.
+#[test]
+fn hidden_states_carry_across_iterations_and_reset_at_episode_ends() {
+    let mut env = PointMass::new(64, 30, 2);
+    let mut l = Learner::for_env(config(), &env).unwrap();
+    l.iterate(&mut env).unwrap();
+    let (steps, n) = (l.storage.steps, l.num_envs);
+    let last_done: Vec<bool> = l.storage.dones[(steps - 1) * n..].to_vec();
+    assert!(last_done.iter().any(|&d| d) && last_done.iter().any(|&d| !d), "fixture needs both");
+    let ro = l.rollout.clone().unwrap();
+    for mem in [ro.mem_a.as_ref().unwrap(), ro.mem_c.as_ref().unwrap()] {
+        let hd = mem.hidden;
+        for (e, &done) in last_done.iter().enumerate() {
+            let h = &mem.h[e * hd..(e + 1) * hd];
+            let c = &mem.c[e * hd..(e + 1) * hd];
+            if done {
+                assert!(h.iter().chain(c).all(|&x| x == 0.0), "env {e} ended its episode: state must be zero");
+            } else {
+                assert!(h.iter().any(|&x| x != 0.0), "env {e} is mid-episode: state must be carried");
+            }
+        }
+    }
+    l.iterate(&mut env).unwrap();
+    assert_eq!(l.storage.mem_a0.as_ref(), ro.mem_a.as_ref());
+    assert_eq!(l.storage.mem_c0.as_ref(), ro.mem_c.as_ref());
+}
