@@ -62,15 +62,23 @@ fn mlp_loss_gradient_matches_finite_differences() {
     check(Arch::Mlp, LstmImpl::Burn);
 }
 
-/// The fused kernel and the burn-composed LSTM agree on loss and every gradient at G1 sizes.
+/// The fused kernels and the burn-composed networks agree on loss and every gradient at G1
+/// sizes, for the LSTM and the MLP family.
 #[test]
-fn fused_lstm_equals_burn_lstm() {
+fn fused_networks_equal_burn_networks() {
+    for arch in [Arch::Lstm, Arch::Mlp] {
+        fused_vs_burn(arch);
+    }
+}
+
+fn fused_vs_burn(arch: Arch) {
     let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
-    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let policy = afrl_ppo::PolicyConfig { arch, ..afrl_ppo::PolicyConfig::default() };
+    let spec = ModelSpec::new(dims, &policy).unwrap();
     let mut rng = Pcg64::seed_from_u64(8);
     let params = spec.init(&mut rng);
     let storage = filled_storage(&spec, &params, 24, 16, 4);
-    let mb = storage.recurrent_batch(4..12);
+    let mb = if arch == Arch::Lstm { storage.recurrent_batch(4..12) } else { storage.flat_batch(&(0..200).collect::<Vec<_>>()) };
     let cfg = PpoConfig::default();
     let ad = Device::flex().autodiff();
     let run = |imp| {
@@ -86,7 +94,7 @@ fn fused_lstm_equals_burn_lstm() {
     }
     let scale = g1.iter().fold(0.0f32, |m, x| m.max(x.abs()));
     for (i, (a, b)) in g1.iter().zip(&g2).enumerate() {
-        assert!((a - b).abs() <= 1e-4 * scale, "grad {i}: burn {a} vs fused {b} (max {scale})");
+        assert!((a - b).abs() <= 1e-4 * scale, "{arch:?} grad {i}: burn {a} vs fused {b} (max {scale})");
     }
 }
 
