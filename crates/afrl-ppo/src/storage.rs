@@ -3,6 +3,7 @@
 //! Layout is time-major: transition `(t, e)` lives at row `t·E + e`.
 
 use rand::seq::SliceRandom;
+use rayon::prelude::*;
 use rand::Rng;
 
 use crate::inference::Memory;
@@ -113,11 +114,12 @@ impl Storage {
         }
     }
 
-    fn row<'a>(v: &'a mut [f32], t: usize, width: usize, envs: usize) -> &'a mut [f32] {
+    fn row(v: &mut [f32], t: usize, width: usize, envs: usize) -> &mut [f32] {
         &mut v[t * envs * width..(t + 1) * envs * width]
     }
 
     /// Stores step `t`'s observations, actions and policy outputs.
+    #[allow(clippy::too_many_arguments)]
     pub fn add(&mut self, t: usize, obs: &[f32], critic_obs: &[f32], actions: &[f32], values: &[f32], log_prob: &[f32], mu: &[f32]) {
         let e = self.envs;
         Self::row(&mut self.obs, t, self.num_obs, e).copy_from_slice(obs);
@@ -131,6 +133,7 @@ impl Storage {
 
     /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
     /// then normalised over the whole batch (rsl_rl v1.0.2), with the unbiased std.
+    #[allow(clippy::needless_range_loop)]
     pub fn compute_returns(&mut self, last_values: &[f32], gamma: f32, lam: f32) {
         let (steps, envs) = (self.steps, self.envs);
         for e in 0..envs {
@@ -251,7 +254,7 @@ impl Storage {
     pub fn epoch_batches(&self, recurrent: bool, n: usize, rng: &mut impl Rng) -> Vec<MiniBatch> {
         if recurrent {
             let per = self.envs / n;
-            (0..n).map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
+            (0..n).into_par_iter().map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
         } else {
             let total = self.steps * self.envs;
             let mut perm: Vec<usize> = (0..total).collect();
