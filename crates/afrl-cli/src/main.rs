@@ -2,9 +2,11 @@
 use clap::{Parser, Subcommand};
 
 mod bench_env;
+mod bench_learner;
 mod bench_fuzzy;
 mod config_file;
 mod curves;
+mod export;
 mod fuzzy_cmd;
 mod g1_task;
 mod play;
@@ -25,6 +27,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Run a policy on the nominal robot and report survival, distance and tracking.
     Play(play::PlayArgs),
+    /// Write a checkpoint's actor in another stack's format.
+    Export(export::ExportArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
     Terrain(terrain_cmd::TerrainArgs),
     /// Fuzzy engines: evaluate FLL files, check them against FLD data, plot them.
@@ -43,6 +47,8 @@ enum BenchCommand {
     Env(bench_env::BenchEnvArgs),
     /// Evaluation speed of the stability supervisor, one at a time and batched.
     Fuzzy(bench_fuzzy::BenchFuzzyArgs),
+    /// One PPO update and one rollout's policy inference (LSTM actor and critic, G1 sizes).
+    Learner(bench_learner::BenchLearnerArgs),
 }
 
 fn main() {
@@ -51,9 +57,11 @@ fn main() {
         Command::Train(a) => train::run(a),
         Command::Play(a) => play::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
+        Command::Export(a) => export::run(a),
         Command::Fuzzy(c) => fuzzy_cmd::run(c),
         Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
         Command::Bench(BenchCommand::Fuzzy(a)) => bench_fuzzy::run(a),
+        Command::Bench(BenchCommand::Learner(a)) => bench_learner::run(a),
         Command::Version => {
             println!("mujoco {}", afrl_sim::mj::version());
             Ok(())

@@ -1,0 +1,193 @@
+//! `afrl train` as users run it: run directories, determinism, resume, interruption, export.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn afrl(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_afrl")).args(args).output().expect("run afrl");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn runs_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("afrl-train-test-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small but complete G1 training run: 8 robots x 8 steps, 2 mini-batches.
+fn tiny(runs: &Path, iterations: u64) -> Vec<String> {
+    [
+        format!("train.runs_dir={}", runs.display()),
+        "train.num_robots=8".into(),
+        format!("train.iterations={iterations}"),
+        "train.save_interval=2".into(),
+        "ppo.num_steps_per_env=8".into(),
+        "ppo.num_mini_batches=2".into(),
+        "env.threads=1".into(),
+    ]
+    .into_iter()
+    .collect()
+}
+
+fn train(sets: &[String], extra: &[&str]) -> (i32, String, String) {
+    let mut args: Vec<String> = vec!["train".into(), "--quiet".into()];
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.clone());
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    afrl(&refs)
+}
+
+/// Scalars of a run without the timing ones.
+fn numbers(run: &Path) -> Vec<serde_json::Map<String, serde_json::Value>> {
+    let text = std::fs::read_to_string(run.join("scalars.jsonl")).unwrap();
+    text.lines()
+        .map(|l| {
+            let mut m: serde_json::Map<String, serde_json::Value> = serde_json::from_str(l).unwrap();
+            m.retain(|k, _| !k.starts_with("Perf/") && k != "Train/wall_time_s");
+            m
+        })
+        .collect()
+}
+
+#[test]
+fn a_run_writes_its_directory_and_the_same_seed_repeats_it() {
+    let runs = runs_dir("det");
+    let sets = tiny(&runs, 4);
+    for name in ["a", "b"] {
+        let (code, out, err) = train(&sets, &["--run-name", name]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("\"iterations\":4"), "{out}");
+    }
+    let a = runs.join("a");
+    for f in ["config.toml", "scalars.jsonl", "policy.safetensors", "checkpoints/model_2.safetensors", "checkpoints/model_4.safetensors", "curve_losses.png"] {
+        assert!(a.join(f).is_file(), "missing {f}");
+    }
+    assert!(std::fs::read_dir(&a).unwrap().flatten().any(|e| e.file_name().to_string_lossy().starts_with("events.out.tfevents.")));
+    let (na, nb) = (numbers(&a), numbers(&runs.join("b")));
+    assert_eq!(na.len(), 4);
+    assert_eq!(na, nb, "same seed and threads, same numbers");
+    assert!(na[0].contains_key("Loss/value_function") && na[3].contains_key("Episode/rew_tracking_lin_vel"));
+    // The resolved config is a config file again.
+    let cfg = std::fs::read_to_string(a.join("config.toml")).unwrap();
+    assert!(cfg.contains("num_robots = 8"), "{cfg}");
+    // The same name twice is refused, nothing overwritten.
+    let (code, _, err) = train(&sets, &["--run-name", "a"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("already holds a run"), "{err}");
+    // The exported policy plays, and exports to the rsl_rl layout.
+    let (code, out, err) = afrl(&["play", "--policy", a.join("policy.safetensors").to_str().unwrap(), "--seconds", "0.5", "--robots", "2", "--json"]);
+    assert_eq!(code, 0, "{err}: {out}");
+    let ex = runs.join("exported.safetensors");
+    let (code, _, err) = afrl(&["export", "--policy", a.join("checkpoints/model_4.safetensors").to_str().unwrap(), "--format", "rsl-rl-safetensors", "--out", ex.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&ex).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut names = st.names();
+    names.sort();
+    assert_eq!(names, ["actor.0.bias", "actor.0.weight", "actor.2.bias", "actor.2.weight", "memory.bias_hh_l0", "memory.bias_ih_l0", "memory.weight_hh_l0", "memory.weight_ih_l0"]);
+    assert_eq!(st.tensor("memory.weight_ih_l0").unwrap().shape(), [256, 47]);
+    assert_eq!(st.tensor("actor.2.weight").unwrap().shape(), [12, 32]);
+}
+
+#[test]
+fn resume_continues_exactly_where_the_run_stopped() {
+    let runs = runs_dir("resume");
+    let (code, _, err) = train(&tiny(&runs, 4), &["--run-name", "straight"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "split"]);
+    assert_eq!(code, 0, "{err}");
+    let ckpt = runs.join("split/checkpoints/model_2.safetensors");
+    let (code, _, err) = train(&["train.iterations=4".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (numbers(&runs.join("straight")), numbers(&runs.join("split")));
+    assert_eq!(b.len(), 4);
+    assert_eq!(a, b, "2 + resume + 2 iterations equal 4 straight");
+}
+
+#[test]
+fn interruption_leaves_only_complete_checkpoints() {
+    let runs = runs_dir("kill");
+    let mut sets = tiny(&runs, 100000);
+    sets.push("train.save_interval=1".into());
+    let mut args: Vec<String> = vec!["train".into(), "--quiet".into(), "--run-name".into(), "k".into()];
+    for s in &sets {
+        args.push("--set".into());
+        args.push(s.clone());
+    }
+    // SIGKILL at several moments, resuming in between.
+    let ckdir = runs.join("k/checkpoints");
+    for round in 0..3 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_afrl")).args(&args).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+        let t0 = std::time::Instant::now();
+        while std::fs::read_dir(&ckdir).map(|d| d.count()).unwrap_or(0) < 2 * (round + 1) && t0.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(7 * round as u64 + 3));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        for e in std::fs::read_dir(&ckdir).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "safetensors") {
+                let bytes = std::fs::read(&p).unwrap();
+                assert!(safetensors::SafeTensors::deserialize(&bytes).is_ok(), "{} is torn", p.display());
+                afrl_policy::Actor::from_bytes(&bytes, "ckpt").unwrap();
+            }
+        }
+        // Resume from the newest checkpoint: it must load.
+        let newest = std::fs::read_dir(&ckdir)
+            .unwrap()
+            .flatten()
+            .filter_map(|e| e.file_name().to_str()?.strip_prefix("model_")?.strip_suffix(".safetensors")?.parse::<u64>().ok())
+            .max()
+            .unwrap();
+        args = vec!["train".into(), "--quiet".into(), "--resume".into(), ckdir.join(format!("model_{newest}.safetensors")).display().to_string()];
+    }
+}
+
+#[test]
+fn ctrl_c_saves_a_checkpoint_and_says_how_to_resume() {
+    let runs = runs_dir("int");
+    let sets = tiny(&runs, 100000);
+    let mut args: Vec<String> = vec!["train".into(), "--quiet".into(), "--run-name".into(), "i".into()];
+    for s in &sets {
+        args.push("--set".into());
+        args.push(s.clone());
+    }
+    let child = Command::new(env!("CARGO_BIN_EXE_afrl")).args(&args).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let log = runs.join("i/scalars.jsonl");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&log).map(|s| s.lines().count()).unwrap_or(0) < 3 && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--resume"), "{err}");
+    let n = std::fs::read_to_string(&log).unwrap().lines().count() as u64;
+    assert!(runs.join(format!("i/checkpoints/model_{n}.safetensors")).is_file(), "checkpoint at the interrupted iteration {n}");
+}
+
+#[test]
+fn bad_train_input_is_a_named_error() {
+    let runs = runs_dir("bad");
+    let mut sets = tiny(&runs, 2);
+    sets.push("ppo.gamma=1.5".into());
+    let (code, _, err) = train(&sets, &["--run-name", "x"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("ppo.gamma"), "{err}");
+    let mut sets = tiny(&runs, 2);
+    sets.push("env.rewards.scales.no_such_term=1".into());
+    let (code, _, err) = train(&sets, &["--run-name", "y"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no_such_term"), "{err}");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--resume", "/nonexistent/checkpoints/model_1.safetensors"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("config.toml") && !err.contains("panicked"), "{err}");
+    let (code, _, err) = train(&["train.num_robots".into()], &["--run-name", "z"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("KEY=VALUE"), "{err}");
+}
