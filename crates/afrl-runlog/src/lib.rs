@@ -36,6 +36,9 @@ impl RunLog {
         }
         serde_json::to_writer(&mut self.jsonl, &serde_json::Value::Object(obj))?;
         self.jsonl.write_all(b"\n")?;
+        // Whole lines reach the file at once, so `tail -f` and readers never see half a line
+        // (a kill can still tear the last one; `read_jsonl` skips it).
+        self.jsonl.flush()?;
         self.events.write_scalars(step as i64, scalars)?;
         Ok(())
     }
