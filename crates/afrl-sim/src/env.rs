@@ -6,7 +6,7 @@ use crate::ground::Ground;
 use crate::mj;
 use crate::model::{g1_mjcf_with_ground, ModelOptions};
 use crate::rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
-use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, StepContext, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
+use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, Task, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
 use mujoco_rs::prelude::MjModel;
 use rayon::prelude::*;
 
@@ -47,13 +47,9 @@ struct EnvSnapshot {
 }
 
 pub struct VecEnv {
-    cfg: EnvConfig,
-    layout: Layout,
-    ground: Ground,
-    scan_points: Vec<[f64; 2]>,
+    task: Task,
     num_obs: usize,
     num_critic_obs: usize,
-    linear_level: usize,
     robots: Vec<Robot>,
     obs: Vec<f32>,
     critic_obs: Vec<f32>,
@@ -62,9 +58,6 @@ pub struct VecEnv {
     time_outs: Vec<bool>,
     fell: Vec<bool>,
     finished: Vec<EpisodeRecord>,
-    scales: [f64; NUM_TERMS],
-    multiplied: [bool; NUM_TERMS],
-    fixed_command: Option<[f64; 3]>,
     common_step: u64,
     fault_resets: u64,
     pool: rayon::ThreadPool,
@@ -117,18 +110,13 @@ impl VecEnv {
             CurriculumMode::None => rows - 1,
             CurriculumMode::Linear => 0,
         };
+        let mut multiplied = [false; NUM_TERMS];
+        for t in &cfg.rewards.multiplied_terms {
+            multiplied[t.index()] = true;
+        }
+        let task = Task { scales: cfg.rewards.scales.to_array(), multiplied, layout, ground, scan_points, linear_level: 0, fixed_command: None, cfg };
         let robots: Vec<Robot> = {
-            let ctx = StepContext {
-                cfg: &cfg,
-                layout: &layout,
-                ground: &ground,
-                linear_level: 0,
-                scan_points: &scan_points,
-                scales: &[0.0; NUM_TERMS],
-                multiplied: &[false; NUM_TERMS],
-                push_now: false,
-                fixed_command: None,
-            };
+            let ctx = task.context(false);
             pool.install(|| {
                 (0..num_robots)
                     .into_par_iter()
@@ -140,19 +128,10 @@ impl VecEnv {
                     .collect()
             })
         };
-        let mut multiplied = [false; NUM_TERMS];
-        for t in &cfg.rewards.multiplied_terms {
-            multiplied[t.index()] = true;
-        }
         let mut env = Self {
-            ground,
-            scan_points,
+            task,
             num_obs,
             num_critic_obs,
-            linear_level: 0,
-            scales: cfg.rewards.scales.to_array(),
-            multiplied,
-            layout,
             robots,
             obs: vec![0.0; num_robots * num_obs],
             critic_obs: vec![0.0; num_robots * num_critic_obs],
@@ -161,11 +140,9 @@ impl VecEnv {
             time_outs: vec![false; num_robots],
             fell: vec![false; num_robots],
             finished: Vec::new(),
-            fixed_command: None,
             common_step: 0,
             fault_resets: 0,
             pool,
-            cfg,
         };
         env.write_all_obs();
         Ok(env)
@@ -173,17 +150,7 @@ impl VecEnv {
 
     fn write_all_obs(&mut self) {
         let (no, nc) = (self.num_obs, self.num_critic_obs);
-        let ctx = StepContext {
-            cfg: &self.cfg,
-            layout: &self.layout,
-            ground: &self.ground,
-            linear_level: self.linear_level,
-            scan_points: &self.scan_points,
-            scales: &self.scales,
-            multiplied: &self.multiplied,
-            push_now: false,
-            fixed_command: self.fixed_command,
-        };
+        let ctx = self.task.context(false);
         for ((r, o), c) in self.robots.iter_mut().zip(self.obs.chunks_mut(no)).zip(self.critic_obs.chunks_mut(nc)) {
             let b = r.base_state();
             r.write_obs(&ctx, &b, o, c);
@@ -194,7 +161,7 @@ impl VecEnv {
         self.robots.len()
     }
     pub fn config(&self) -> &EnvConfig {
-        &self.cfg
+        &self.task.cfg
     }
     pub fn num_threads(&self) -> usize {
         self.pool.current_num_threads()
@@ -202,17 +169,7 @@ impl VecEnv {
 
     /// Every robot starts a new episode.
     pub fn reset_all(&mut self) {
-        let ctx = StepContext {
-            cfg: &self.cfg,
-            layout: &self.layout,
-            ground: &self.ground,
-            linear_level: self.linear_level,
-            scan_points: &self.scan_points,
-            scales: &self.scales,
-            multiplied: &self.multiplied,
-            push_now: false,
-            fixed_command: self.fixed_command,
-        };
+        let ctx = self.task.context(false);
         let robots = &mut self.robots;
         self.pool.install(|| robots.par_iter_mut().for_each(|r| r.reset(&ctx)));
         self.write_all_obs();
@@ -220,7 +177,7 @@ impl VecEnv {
 
     /// Linear curriculum: the grid row every robot gets at its next reset.
     pub fn set_linear_level(&mut self, level: usize) {
-        self.linear_level = level;
+        self.task.linear_level = level;
     }
 
     /// Terrain rows of all robots (difficulty levels).
@@ -229,7 +186,7 @@ impl VecEnv {
     }
 
     pub fn ground(&self) -> &Ground {
-        &self.ground
+        &self.task.ground
     }
 
     /// Actor observation size (47, plus the height scan when enabled for the actor).
@@ -242,7 +199,7 @@ impl VecEnv {
 
     /// Commands every robot with (vx, vy, yaw rate) from now on, instead of sampled commands.
     pub fn set_fixed_command(&mut self, command: Option<[f64; 3]>) {
-        self.fixed_command = command;
+        self.task.fixed_command = command;
         if let Some(c) = command {
             for r in &mut self.robots {
                 r.command = [c[0], c[1], c[2], 0.0];
@@ -268,10 +225,10 @@ impl VecEnv {
 
     /// Current scale of a reward term (e.g. set by the terrain controller).
     pub fn reward_scale(&self, t: RewardTerm) -> f64 {
-        self.scales[t.index()]
+        self.task.scales[t.index()]
     }
     pub fn set_reward_scale(&mut self, t: RewardTerm, scale: f64) {
-        self.scales[t.index()] = scale;
+        self.task.scales[t.index()] = scale;
     }
 
     /// One policy step for every robot. `actions` is row-major, 12 per robot.
@@ -281,20 +238,10 @@ impl VecEnv {
             return Err(EnvError::ActionShape { expected: n * NUM_ACTIONS, got: actions.len(), robots: n });
         }
         self.common_step += 1;
-        let policy_dt = self.cfg.sim.policy_dt();
-        let dr = &self.cfg.domain_rand;
+        let policy_dt = self.task.cfg.sim.policy_dt();
+        let dr = &self.task.cfg.domain_rand;
         let push_every = (dr.push_interval_s / policy_dt).round().max(1.0) as u64;
-        let ctx = StepContext {
-            cfg: &self.cfg,
-            layout: &self.layout,
-            ground: &self.ground,
-            linear_level: self.linear_level,
-            scan_points: &self.scan_points,
-            scales: &self.scales,
-            multiplied: &self.multiplied,
-            push_now: dr.push_robots && self.common_step % push_every == 0,
-            fixed_command: self.fixed_command,
-        };
+        let ctx = self.task.context(dr.push_robots && self.common_step % push_every == 0);
         let robots = &mut self.robots;
         let (no, nc) = (self.num_obs, self.num_critic_obs);
         let (obs, cobs) = (&mut self.obs, &mut self.critic_obs);
@@ -373,7 +320,7 @@ impl VecEnv {
         self.robots[robot].episode_step
     }
     pub fn dof_pos(&self, robot: usize) -> [f64; 12] {
-        self.robots[robot].dof_pos(&self.layout)
+        self.robots[robot].dof_pos(&self.task.layout)
     }
     /// Net world-frame contact force on the left and right foot at the last step (N).
     pub fn foot_forces(&self, robot: usize) -> [[f64; 3]; 2] {
@@ -382,7 +329,7 @@ impl VecEnv {
     /// World positions of the left and right ankle_roll origins (as of the last physics step).
     pub fn foot_positions(&self, robot: usize) -> [[f64; 3]; 2] {
         let x = mj::view(&self.robots[robot].data).xpos();
-        self.layout.feet.map(|b| [x[3 * b], x[3 * b + 1], x[3 * b + 2]])
+        self.task.layout.feet.map(|b| [x[3 * b], x[3 * b + 1], x[3 * b + 2]])
     }
     pub fn torques(&self, robot: usize) -> [f64; 12] {
         self.robots[robot].torques
@@ -427,12 +374,12 @@ impl VecEnv {
     pub fn save_state(&self) -> Vec<u8> {
         let snap = EnvSnapshot {
             format: SNAPSHOT_FORMAT.into(),
-            config: serde_json::to_string(&self.cfg).expect("config serializes"),
+            config: serde_json::to_string(&self.task.cfg).expect("config serializes"),
             common_step: self.common_step,
             fault_resets: self.fault_resets,
-            linear_level: self.linear_level,
-            scales: self.scales.to_vec(),
-            fixed_command: self.fixed_command,
+            linear_level: self.task.linear_level,
+            scales: self.task.scales.to_vec(),
+            fixed_command: self.task.fixed_command,
             obs: self.obs.clone(),
             critic_obs: self.critic_obs.clone(),
             robots: self.robots.iter().map(|r| r.snapshot()).collect(),
@@ -448,21 +395,21 @@ impl VecEnv {
         if snap.robots.len() != self.robots.len() {
             return Err(format!("env snapshot has {} robots, this env {}", snap.robots.len(), self.robots.len()));
         }
-        if snap.config != serde_json::to_string(&self.cfg).expect("config serializes") {
+        if snap.config != serde_json::to_string(&self.task.cfg).expect("config serializes") {
             return Err("env snapshot was taken with a different env config".into());
         }
         if snap.obs.len() != self.obs.len() || snap.critic_obs.len() != self.critic_obs.len() || snap.scales.len() != NUM_TERMS {
             return Err("env snapshot buffers do not match this env".into());
         }
-        let pristine = build_model_on(&self.cfg, &self.ground).map_err(|e| e.to_string())?;
+        let pristine = build_model_on(&self.task.cfg, &self.task.ground).map_err(|e| e.to_string())?;
         for (r, s) in self.robots.iter_mut().zip(&snap.robots) {
-            r.restore(s, &self.layout, &self.ground, &pristine)?;
+            r.restore(s, &self.task.layout, &self.task.ground, &pristine)?;
         }
         self.common_step = snap.common_step;
         self.fault_resets = snap.fault_resets;
-        self.linear_level = snap.linear_level;
-        self.scales.copy_from_slice(&snap.scales);
-        self.fixed_command = snap.fixed_command;
+        self.task.linear_level = snap.linear_level;
+        self.task.scales.copy_from_slice(&snap.scales);
+        self.task.fixed_command = snap.fixed_command;
         self.obs = snap.obs;
         self.critic_obs = snap.critic_obs;
         Ok(())

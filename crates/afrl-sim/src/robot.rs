@@ -72,22 +72,40 @@ impl Layout {
     }
 }
 
-/// What the environment passes to every robot for one step.
-pub struct StepContext<'a> {
-    pub cfg: &'a EnvConfig,
-    pub layout: &'a Layout,
-    pub ground: &'a Ground,
+/// What every robot reads and no robot writes: owned by the env, shared by all robots.
+pub struct Task {
+    pub cfg: EnvConfig,
+    pub layout: Layout,
+    pub ground: Ground,
     /// Row every robot uses under the linear curriculum.
     pub linear_level: usize,
     /// Height-scan points in the base's yaw frame.
-    pub scan_points: &'a [[f64; 2]],
+    pub scan_points: Vec<[f64; 2]>,
     /// Current reward scales (may be changed at run time, e.g. by the terrain controller).
-    pub scales: &'a [f64; NUM_TERMS],
+    pub scales: [f64; NUM_TERMS],
     /// Terms that the penalty multiplier scales.
-    pub multiplied: &'a [bool; NUM_TERMS],
-    pub push_now: bool,
+    pub multiplied: [bool; NUM_TERMS],
     /// Fixed command (vx, vy, wz) instead of sampled ones, e.g. for `afrl play`.
     pub fixed_command: Option<[f64; 3]>,
+}
+
+impl Task {
+    pub fn context(&self, push_now: bool) -> StepContext<'_> {
+        StepContext { task: self, push_now }
+    }
+}
+
+/// What the environment passes to every robot for one step.
+pub struct StepContext<'a> {
+    pub task: &'a Task,
+    pub push_now: bool,
+}
+
+impl std::ops::Deref for StepContext<'_> {
+    type Target = Task;
+    fn deref(&self) -> &Task {
+        self.task
+    }
 }
 
 /// A finished episode of one robot.
@@ -200,7 +218,7 @@ pub struct Robot {
 
 impl Robot {
     pub fn new(index: usize, model: MjModel, ctx: &StepContext, seed: u64, level: usize, col: usize) -> Self {
-        let (cfg, layout) = (ctx.cfg, ctx.layout);
+        let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         // One PCG stream per robot: results do not depend on how robots are spread over threads.
         let mut rng = Pcg64::new(0xcafe_f00d_d15e_a5e5_u128 ^ ((seed as u128) << 64), index as u128);
         let dr = &cfg.domain_rand;
@@ -340,7 +358,7 @@ impl Robot {
 
     /// New episode: randomized initial state and a new command.
     pub fn reset(&mut self, ctx: &StepContext) {
-        let (cfg, layout, fixed_command) = (ctx.cfg, ctx.layout, ctx.fixed_command);
+        let (cfg, layout, fixed_command) = (&ctx.cfg, &ctx.layout, ctx.fixed_command);
         self.origin = match &ctx.ground.terrain {
             None => [0.0; 3],
             Some(t) => {
@@ -494,8 +512,7 @@ impl Robot {
 
     /// One policy step; writes the next observations into `obs` and `critic_obs`.
     pub fn step(&mut self, ctx: &StepContext, action: &[f32], obs: &mut [f32], critic_obs: &mut [f32]) {
-        let cfg = ctx.cfg;
-        let layout = ctx.layout;
+        let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         self.finished = None;
         if !action.iter().all(|a| a.is_finite()) {
             self.fault_reset(ctx, obs, critic_obs);
@@ -641,7 +658,7 @@ impl Robot {
 
     /// The observation layout of unitree_rl_gym's G1 (facts sheet), noise on the actor part only.
     pub fn write_obs(&mut self, ctx: &StepContext, base: &BaseState, obs: &mut [f32], critic_obs: &mut [f32]) {
-        let (cfg, layout) = (ctx.cfg, ctx.layout);
+        let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         let dof_pos = self.dof_pos(layout);
         let dof_vel = self.dof_vel(layout);
         let phase = self.phase(cfg)[0];
