@@ -152,3 +152,24 @@ fn play_on_terrain_reports_height_gained() {
     assert_ne!(code, 0);
     assert!(err.contains("terrain.spec"), "{err}");
 }
+
+#[test]
+fn bench_learner_reports_update_and_inference_time() {
+    let (code, out, err) = afrl(&["bench", "learner", "--robots", "8", "--steps", "4", "--threads", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!(v["update_seconds"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(v["inference_seconds_per_iteration"].as_f64().unwrap() > 0.0, "{v}");
+    assert_eq!(v["robots"], 8);
+}
+
+#[test]
+fn export_refuses_files_without_an_actor() {
+    let wrong = tmp("no-actor.safetensors");
+    let d = vec![0.0f32; 4];
+    std::fs::write(&wrong, afrl_policy::write_f32_safetensors(&[("critic.0.weight".to_string(), vec![2, 2], &d[..])])).unwrap();
+    let out = tmp("out.safetensors");
+    let (code, _, err) = afrl(&["export", "--policy", wrong.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("actor.0.weight") && !out.exists(), "{err}");
+}
