@@ -157,11 +157,24 @@ impl Default for InitConfig {
     }
 }
 
+/// How a robot's sampled friction coefficient and the ground's combine into the contact friction.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionCombine {
+    /// The mean of the two, as PhysX (Isaac Gym, hence legged_gym) combines them by default:
+    /// a robot drawn at 0.1 on ground of 1.0 grips at 0.55.
+    Average,
+    /// The robot's coefficient alone.
+    Robot,
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct DomainRandConfig {
     pub randomize_friction: bool,
+    /// Range of the robot's friction coefficient.
     pub friction_range: [f64; 2],
+    pub friction_combine: FrictionCombine,
     pub randomize_base_mass: bool,
     pub added_mass_range: [f64; 2],
     pub push_robots: bool,
@@ -174,6 +187,7 @@ impl Default for DomainRandConfig {
         Self {
             randomize_friction: true,
             friction_range: [0.1, 1.25],
+            friction_combine: FrictionCombine::Average,
             randomize_base_mass: true,
             added_mass_range: [-1.0, 3.0],
             push_robots: true,
@@ -499,6 +513,23 @@ fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
 }
 
 impl EnvConfig {
+    /// Sliding friction of the ground the robots stand on.
+    pub fn ground_friction(&self) -> f64 {
+        if self.terrain.spec.trim() == "plane" {
+            self.sim.ground_friction
+        } else {
+            self.terrain.generator.friction
+        }
+    }
+
+    /// Contact friction of a robot whose own coefficient is `robot`.
+    pub fn contact_friction(&self, robot: f64) -> f64 {
+        match self.domain_rand.friction_combine {
+            FrictionCombine::Average => 0.5 * (robot + self.ground_friction()),
+            FrictionCombine::Robot => robot,
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("sim.dt", self.sim.dt)?;
         if self.sim.dt > 0.05 {

@@ -310,8 +310,13 @@ impl VecEnv {
         let c = self.robots[robot].command;
         [c[0], c[1], c[2]]
     }
+    /// The robot's sampled friction coefficient (`domain_rand.friction_range`).
     pub fn friction(&self, robot: usize) -> f64 {
         self.robots[robot].friction
+    }
+    /// The friction its contacts actually have (see `domain_rand.friction_combine`).
+    pub fn contact_friction(&self, robot: usize) -> f64 {
+        self.task.cfg.contact_friction(self.robots[robot].friction)
     }
     pub fn added_mass(&self, robot: usize) -> f64 {
         self.robots[robot].added_mass
@@ -403,7 +408,7 @@ impl VecEnv {
         }
         let pristine = build_model_on(&self.task.cfg, &self.task.ground).map_err(|e| e.to_string())?;
         for (r, s) in self.robots.iter_mut().zip(&snap.robots) {
-            r.restore(s, &self.task.layout, &self.task.ground, &pristine)?;
+            r.restore(s, &self.task.cfg, &self.task.layout, &self.task.ground, &pristine)?;
         }
         self.common_step = snap.common_step;
         self.fault_resets = snap.fault_resets;

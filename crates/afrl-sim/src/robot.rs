@@ -132,7 +132,8 @@ pub struct StepOutcome {
     pub fault: bool,
 }
 
-/// Friction of every robot geom and the pelvis mass, in the robot's own model.
+/// Contact friction of every robot geom (robot geoms have contact priority, so this is the
+/// friction of their contacts) and the pelvis mass, in the robot's own model.
 fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_mass: f64) {
     let model = unsafe { data.model_mut() };
     let fr = mj::geom_friction_mut(model);
@@ -226,7 +227,7 @@ impl Robot {
         let added_mass = if dr.randomize_base_mass { rng.random_range(dr.added_mass_range[0]..=dr.added_mass_range[1]) } else { 0.0 };
         let nominal_pelvis_mass = mj::ModelView(model.ffi()).body_mass()[layout.pelvis];
         let mut data = Data::new(Box::new(model));
-        apply_randomization(&mut data, layout, friction, nominal_pelvis_mass + added_mass);
+        apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
         let mut r = Self {
             index,
             data,
@@ -292,7 +293,7 @@ impl Robot {
     /// `pristine` is the compiled model the robot was built from: the robot's model is rebuilt
     /// from it in the same order as at construction (randomization, then mj_setConst, then the
     /// terrain window), because mj_setConst's result depends on the model's state when it runs.
-    pub fn restore(&mut self, s: &RobotSnapshot, layout: &Layout, ground: &Ground, pristine: &MjModel) -> Result<(), String> {
+    pub fn restore(&mut self, s: &RobotSnapshot, cfg: &EnvConfig, layout: &Layout, ground: &Ground, pristine: &MjModel) -> Result<(), String> {
         let m = self.data.model().ffi();
         let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
         let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
@@ -302,7 +303,7 @@ impl Robot {
         let nominal_pelvis_mass = mj::ModelView(pristine.ffi()).body_mass()[layout.pelvis];
         self.data.swap_model(Box::new(pristine.clone()));
         mj::reset(&mut self.data);
-        apply_randomization(&mut self.data, layout, s.friction, nominal_pelvis_mass + s.added_mass);
+        apply_randomization(&mut self.data, layout, cfg.contact_friction(s.friction), nominal_pelvis_mass + s.added_mass);
         if let Some(g) = layout.terrain_geom {
             ground.write_window(&mut self.data, g, s.window);
         }

@@ -227,6 +227,7 @@ fn friction_really_differs_per_robot() {
     let mut cfg = quiet();
     cfg.domain_rand.randomize_friction = true;
     cfg.domain_rand.friction_range = [0.05, 1.25];
+    cfg.domain_rand.friction_combine = FrictionCombine::Robot;
     // Find a seed whose two robots got clearly different frictions.
     let (mut env, lo, hi) = (0..50)
         .find_map(|seed| {
@@ -378,4 +379,19 @@ fn a_saved_env_continues_bit_for_bit() {
     let mut wrong = VecEnv::new(cfg, 3, 3).unwrap();
     assert!(wrong.load_state(&snap).unwrap_err().contains("robots"));
     assert!(wrong.load_state(b"garbage").is_err());
+}
+
+#[test]
+fn friction_combines_with_the_ground_like_physx_by_default() {
+    let mut cfg = quiet();
+    cfg.domain_rand.randomize_friction = true;
+    let env = VecEnv::new(cfg.clone(), 8, 2).unwrap();
+    for i in 0..8 {
+        assert!((env.contact_friction(i) - 0.5 * (env.friction(i) + 1.0)).abs() < 1e-12);
+        assert!(env.contact_friction(i) >= 0.55 - 1e-12);
+    }
+    cfg.sim.ground_friction = 0.6;
+    cfg.domain_rand.friction_combine = FrictionCombine::Robot;
+    let env = VecEnv::new(cfg, 8, 2).unwrap();
+    assert!((0..8).all(|i| env.contact_friction(i) == env.friction(i)));
 }
