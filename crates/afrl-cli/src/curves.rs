@@ -12,7 +12,8 @@ const CHARTS: [(&str, &str, &str, &[&str]); 4] = [
 ];
 
 pub fn write_curves(run: &Path) -> Result<()> {
-    let rows = afrl_runlog::read_jsonl(&run.join("scalars.jsonl"))?;
+    let path = run.join("scalars.jsonl");
+    let rows = afrl_runlog::read_jsonl(&path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
     for (file, title, ylabel, names) in CHARTS {
         let series: Vec<afrl_plot::Series> = names
             .iter()
@@ -27,6 +28,12 @@ pub fn write_curves(run: &Path) -> Result<()> {
                 }
             })
             .filter(|s| !s.points.is_empty())
+            .flat_map(|s| {
+                // Per-iteration episode statistics are noisy (few episodes end in an iteration
+                // once robots survive); a 25-iteration moving average shows the trend.
+                let smooth = afrl_plot::Series { label: format!("{} (25-it. mean)", s.label), points: moving_average(&s.points, 25) };
+                [s, smooth]
+            })
             .collect();
         if series.is_empty() {
             continue;
@@ -34,4 +41,17 @@ pub fn write_curves(run: &Path) -> Result<()> {
         afrl_plot::line_chart(&run.join(file), &afrl_plot::Chart::new(title, "iteration", ylabel), &series)?;
     }
     Ok(())
+}
+
+fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(points.len());
+    let mut sum = 0.0;
+    for (i, p) in points.iter().enumerate() {
+        sum += p.1;
+        if i >= window {
+            sum -= points[i - window].1;
+        }
+        out.push((p.0, sum / (i + 1).min(window) as f64));
+    }
+    out
 }

@@ -27,6 +27,11 @@ enum Command {
     Train(train::TrainArgs),
     /// Run a policy on the nominal robot and report survival, distance and tracking.
     Play(play::PlayArgs),
+    /// Redraw a run's curve_*.png from its scalars.jsonl.
+    Curves {
+        /// The run directory (runs/NAME).
+        run: std::path::PathBuf,
+    },
     /// Write a checkpoint's actor in another stack's format.
     Export(export::ExportArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
@@ -58,6 +63,7 @@ fn main() {
         Command::Play(a) => play::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),
+        Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
         Command::Fuzzy(c) => fuzzy_cmd::run(c),
         Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
         Command::Bench(BenchCommand::Fuzzy(a)) => bench_fuzzy::run(a),
