@@ -1,6 +1,7 @@
 //! Environment configuration. Defaults are the public G1 setup (unitree_rl_gym on legged_gym);
 //! every field can be set from TOML, unknown keys are rejected and values are range-checked.
 
+pub use crate::rewards::RewardScales;
 use crate::rewards::{RewardTerm, ALL_TERMS};
 use serde::{Deserialize, Serialize};
 
@@ -242,99 +243,6 @@ pub struct EvaluationCriterion {
 impl Default for EvaluationCriterion {
     fn default() -> Self {
         Self { min_base_height: 0.3, max_tilt: 0.5 }
-    }
-}
-
-/// Reward scales per term (each multiplied by the policy dt, as legged_gym does).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardScales {
-    pub tracking_lin_vel: f64,
-    pub tracking_ang_vel: f64,
-    pub lin_vel_z: f64,
-    pub ang_vel_xy: f64,
-    pub orientation: f64,
-    pub base_height: f64,
-    pub dof_acc: f64,
-    pub dof_vel: f64,
-    pub action_rate: f64,
-    pub dof_pos_limits: f64,
-    pub alive: f64,
-    pub hip_pos: f64,
-    pub contact_no_vel: f64,
-    pub feet_swing_height: f64,
-    pub contact: f64,
-    pub feet_air_time: f64,
-    pub collision: f64,
-    pub torques: f64,
-}
-
-impl Default for RewardScales {
-    /// unitree_rl_gym's G1 scales (facts sheet).
-    fn default() -> Self {
-        Self {
-            tracking_lin_vel: 1.0,
-            tracking_ang_vel: 0.5,
-            lin_vel_z: -2.0,
-            ang_vel_xy: -0.05,
-            orientation: -1.0,
-            base_height: -10.0,
-            dof_acc: -2.5e-7,
-            dof_vel: -1e-3,
-            action_rate: -0.01,
-            dof_pos_limits: -5.0,
-            alive: 0.15,
-            hip_pos: -1.0,
-            contact_no_vel: -0.2,
-            feet_swing_height: -20.0,
-            contact: 0.18,
-            feet_air_time: 0.0,
-            collision: 0.0,
-            torques: 0.0,
-        }
-    }
-}
-
-impl RewardScales {
-    /// The scales of the paper's Table 3, for terms the table lists; the others keep the
-    /// unitree_rl_gym values (see docs/paper-map.md for the differences).
-    pub fn paper_table3() -> Self {
-        Self {
-            action_rate: -1.0,
-            dof_vel: -10.0,
-            collision: -1.0,
-            contact: 0.2,
-            feet_air_time: 0.0,
-            ..Self::default()
-        }
-    }
-
-    pub fn get(&self, t: RewardTerm) -> f64 {
-        use RewardTerm::*;
-        match t {
-            TrackingLinVel => self.tracking_lin_vel,
-            TrackingAngVel => self.tracking_ang_vel,
-            LinVelZ => self.lin_vel_z,
-            AngVelXy => self.ang_vel_xy,
-            Orientation => self.orientation,
-            BaseHeight => self.base_height,
-            DofAcc => self.dof_acc,
-            DofVel => self.dof_vel,
-            ActionRate => self.action_rate,
-            DofPosLimits => self.dof_pos_limits,
-            Alive => self.alive,
-            HipPos => self.hip_pos,
-            ContactNoVel => self.contact_no_vel,
-            FeetSwingHeight => self.feet_swing_height,
-            Contact => self.contact,
-            FeetAirTime => self.feet_air_time,
-            Collision => self.collision,
-            Torques => self.torques,
-        }
-    }
-
-    pub fn to_array(&self) -> [f64; ALL_TERMS.len()] {
-        ALL_TERMS.map(|t| self.get(t))
     }
 }
 

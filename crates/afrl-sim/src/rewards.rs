@@ -4,82 +4,84 @@
 
 use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RewardTerm {
-    TrackingLinVel,
-    TrackingAngVel,
-    LinVelZ,
-    AngVelXy,
-    Orientation,
-    BaseHeight,
-    DofAcc,
-    DofVel,
-    ActionRate,
-    DofPosLimits,
-    Alive,
-    HipPos,
-    ContactNoVel,
-    FeetSwingHeight,
-    Contact,
-    FeetAirTime,
-    Collision,
-    Torques,
+/// Every reward term once: its variant, its TOML/log name and its default scale
+/// (unitree_rl_gym's G1 values, facts sheet). The enum, the list, the names and the scales table
+/// are all generated from this, so a term is added in one place.
+macro_rules! reward_terms {
+    ($( $variant:ident, $field:ident, $default:expr; )*) => {
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        pub enum RewardTerm {
+            $($variant),*
+        }
+
+        pub const ALL_TERMS: [RewardTerm; [$(stringify!($variant)),*].len()] = [$(RewardTerm::$variant),*];
+
+        impl RewardTerm {
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(RewardTerm::$variant => stringify!($field)),*
+                }
+            }
+        }
+
+        /// Reward scales per term (each multiplied by the policy dt, as legged_gym does).
+        #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct RewardScales {
+            $(pub $field: f64),*
+        }
+
+        impl Default for RewardScales {
+            fn default() -> Self {
+                Self { $($field: $default),* }
+            }
+        }
+
+        impl RewardScales {
+            pub fn get(&self, t: RewardTerm) -> f64 {
+                match t {
+                    $(RewardTerm::$variant => self.$field),*
+                }
+            }
+        }
+    };
 }
 
-pub const ALL_TERMS: [RewardTerm; 18] = {
-    use RewardTerm::*;
-    [
-        TrackingLinVel,
-        TrackingAngVel,
-        LinVelZ,
-        AngVelXy,
-        Orientation,
-        BaseHeight,
-        DofAcc,
-        DofVel,
-        ActionRate,
-        DofPosLimits,
-        Alive,
-        HipPos,
-        ContactNoVel,
-        FeetSwingHeight,
-        Contact,
-        FeetAirTime,
-        Collision,
-        Torques,
-    ]
-};
+reward_terms! {
+    TrackingLinVel, tracking_lin_vel, 1.0;
+    TrackingAngVel, tracking_ang_vel, 0.5;
+    LinVelZ, lin_vel_z, -2.0;
+    AngVelXy, ang_vel_xy, -0.05;
+    Orientation, orientation, -1.0;
+    BaseHeight, base_height, -10.0;
+    DofAcc, dof_acc, -2.5e-7;
+    DofVel, dof_vel, -1e-3;
+    ActionRate, action_rate, -0.01;
+    DofPosLimits, dof_pos_limits, -5.0;
+    Alive, alive, 0.15;
+    HipPos, hip_pos, -1.0;
+    ContactNoVel, contact_no_vel, -0.2;
+    FeetSwingHeight, feet_swing_height, -20.0;
+    Contact, contact, 0.18;
+    // Listed in the paper's Table 3 / legged_gym; 0 in the public G1 task.
+    FeetAirTime, feet_air_time, 0.0;
+    Collision, collision, 0.0;
+    Torques, torques, 0.0;
+}
+
+impl RewardScales {
+    pub fn to_array(&self) -> [f64; NUM_TERMS] {
+        ALL_TERMS.map(|t| self.get(t))
+    }
+}
 
 pub const NUM_TERMS: usize = ALL_TERMS.len();
 
 impl RewardTerm {
-    pub fn name(self) -> &'static str {
-        use RewardTerm::*;
-        match self {
-            TrackingLinVel => "tracking_lin_vel",
-            TrackingAngVel => "tracking_ang_vel",
-            LinVelZ => "lin_vel_z",
-            AngVelXy => "ang_vel_xy",
-            Orientation => "orientation",
-            BaseHeight => "base_height",
-            DofAcc => "dof_acc",
-            DofVel => "dof_vel",
-            ActionRate => "action_rate",
-            DofPosLimits => "dof_pos_limits",
-            Alive => "alive",
-            HipPos => "hip_pos",
-            ContactNoVel => "contact_no_vel",
-            FeetSwingHeight => "feet_swing_height",
-            Contact => "contact",
-            FeetAirTime => "feet_air_time",
-            Collision => "collision",
-            Torques => "torques",
-        }
-    }
-
+    /// Position in `ALL_TERMS` (the macro declares the variants in that order).
     pub fn index(self) -> usize {
-        ALL_TERMS.iter().position(|&t| t == self).unwrap()
+        self as usize
     }
 
     pub fn from_name(name: &str) -> Option<Self> {
@@ -239,6 +241,19 @@ mod tests {
             base_height_target: 0.78,
             swing_height_target: 0.08,
         }
+    }
+
+    #[test]
+    fn terms_are_listed_once_in_index_order_with_their_toml_names() {
+        for (i, t) in ALL_TERMS.iter().enumerate() {
+            assert_eq!(t.index(), i);
+            assert_eq!(RewardTerm::from_name(t.name()), Some(*t));
+        }
+        let d = RewardScales::default();
+        assert_eq!((d.tracking_lin_vel, d.contact, d.dof_acc, d.feet_swing_height), (1.0, 0.18, -2.5e-7, -20.0));
+        let t: RewardScales = toml::from_str("contact_no_vel = -0.5").unwrap();
+        assert_eq!(t.get(RewardTerm::ContactNoVel), -0.5);
+        assert_eq!(t.get(RewardTerm::Alive), 0.15);
     }
 
     #[test]
