@@ -14,9 +14,10 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// A G1-shaped LSTM actor whose output is always zero: the PD controller just holds the
-/// default pose, which cannot balance the robot.
-fn zero_policy() -> PathBuf {
-    let p = tmp("zero.safetensors");
+/// default pose, which cannot balance the robot. Each test gets its own file, since tests run in
+/// parallel and one must never read another's half-written file.
+fn zero_policy(tag: &str) -> PathBuf {
+    let p = tmp(&format!("zero-{tag}.safetensors"));
     let shapes: [(&str, Vec<usize>); 8] = [
         ("memory.weight_ih_l0", vec![256, 47]),
         ("memory.weight_hh_l0", vec![256, 64]),
@@ -36,7 +37,7 @@ fn zero_policy() -> PathBuf {
 
 #[test]
 fn play_reports_json_and_a_non_balancing_policy_falls() {
-    let p = zero_policy();
+    let p = zero_policy("play");
     let (code, out, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--cmd", "0.5,0,0", "--seconds", "3", "--robots", "4", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
@@ -81,7 +82,7 @@ fn bad_policy_files_are_named_errors_not_panics() {
 
 #[test]
 fn config_errors_name_the_key() {
-    let p = zero_policy();
+    let p = zero_policy("config");
     let unknown = tmp("unknown.toml");
     std::fs::write(&unknown, "[env.rewards.scales]\ntracking_lin_vell = 1.0\n").unwrap();
     let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", unknown.to_str().unwrap(), "--seconds", "1"]);
@@ -142,7 +143,7 @@ fn terrain_reports_requested_and_measured_and_draws_png() {
 
 #[test]
 fn play_on_terrain_reports_height_gained() {
-    let p = zero_policy();
+    let p = zero_policy("terrain");
     let (code, out, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "1", "--robots", "2", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
