@@ -118,13 +118,17 @@ pub fn run(a: PlayArgs) -> Result<()> {
     cfg.episode_length_s = cfg.episode_length_s.max(a.seconds + 1.0);
     cfg.validate()?;
     let actor = afrl_policy::Actor::load(&a.policy)?;
-    if actor.num_obs() != afrl_sim::NUM_OBS || actor.num_actions() != afrl_sim::NUM_ACTIONS {
+    let scan = if cfg.height_scan.actor { cfg.height_scan.num_points() } else { 0 };
+    let want_obs = afrl_sim::NUM_OBS + scan;
+    if actor.num_obs() != want_obs || actor.num_actions() != afrl_sim::NUM_ACTIONS {
         bail!(
-            "policy {} maps {} observations to {} actions; the G1 env needs {} -> {}",
+            "policy {} maps {} observations to {} actions; this env gives {} observations ({} proprioceptive + {} height-scan points, see [env.height_scan] actor) and takes {} actions",
             a.policy.display(),
             actor.num_obs(),
             actor.num_actions(),
+            want_obs,
             afrl_sim::NUM_OBS,
+            scan,
             afrl_sim::NUM_ACTIONS
         );
     }

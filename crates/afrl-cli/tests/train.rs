@@ -191,3 +191,20 @@ fn bad_train_input_is_a_named_error() {
     assert_ne!(code, 0);
     assert!(err.contains("KEY=VALUE"), "{err}");
 }
+
+#[test]
+fn terrain_training_with_height_scan_runs_and_its_policy_plays() {
+    let runs = runs_dir("terrain");
+    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/g1-terrain.toml");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--config", cfg.to_str().unwrap(), "--run-name", "t"]);
+    assert_eq!(code, 0, "{err}");
+    let rows = numbers(&runs.join("t"));
+    assert!(rows[1].contains_key("Episode/terrain_level"), "{:?}", rows[1].keys());
+    let policy = runs.join("t/policy.safetensors");
+    let (code, out, err) = afrl(&["play", "--policy", policy.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "0.5", "--robots", "1", "--json"]);
+    assert_eq!(code, 0, "{err}: {out}");
+    // The same policy without the scan in the observation is refused with the reason.
+    let (code, _, err) = afrl(&["play", "--policy", policy.to_str().unwrap(), "--seconds", "0.5", "--robots", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("234 observations") && err.contains("height_scan"), "{err}");
+}
