@@ -99,11 +99,11 @@ fn config_errors_name_the_key() {
     let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--cmd", "0.5,zero,0"]);
     assert_ne!(code, 0);
     assert!(err.contains("zero"), "{err}");
-    // The shipped config files parse and validate.
+    // The shipped config files parse and validate (every table), and build their env.
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     for f in std::fs::read_dir(root).unwrap() {
         let f = f.unwrap().path();
-        let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", f.to_str().unwrap(), "--seconds", "0.1", "--robots", "1"]);
+        let (code, _, err) = afrl(&["bench", "env", "--config", f.to_str().unwrap(), "--robots", "1", "--steps", "1"]);
         assert_eq!(code, 0, "{}: {err}", f.display());
     }
 }
