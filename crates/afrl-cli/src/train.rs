@@ -162,6 +162,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut saved_at = start_it;
     while learner.iteration < total {
+        set_linear_curriculum(&mut task, &cfg, learner.iteration);
         let s = learner.iterate(&mut task)?;
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();
@@ -200,6 +201,18 @@ pub fn run(a: TrainArgs) -> Result<()> {
     });
     println!("{summary}");
     Ok(())
+}
+
+/// The paper's linear-curriculum baseline: the terrain row every robot gets at its next reset
+/// rises linearly with the training iteration, from the easiest row to the hardest.
+fn set_linear_curriculum(task: &mut G1Task, cfg: &ConfigFile, iteration: u64) {
+    if cfg.env.terrain.curriculum != afrl_sim::config::CurriculumMode::Linear {
+        return;
+    }
+    let Some(rows) = task.env.ground().terrain.as_ref().map(|t| t.rows) else { return };
+    let span = if cfg.env.terrain.linear_iterations > 0 { cfg.env.terrain.linear_iterations } else { cfg.train.iterations.max(1) };
+    let level = ((iteration as f64 / span as f64) * rows as f64).floor() as usize;
+    task.env.set_linear_level(level.min(rows - 1));
 }
 
 fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: &mut afrl_runlog::RunLog, keep: usize) -> Result<()> {

@@ -208,3 +208,17 @@ fn terrain_training_with_height_scan_runs_and_its_policy_plays() {
     assert_ne!(code, 0);
     assert!(err.contains("234 observations") && err.contains("height_scan"), "{err}");
 }
+
+#[test]
+fn the_linear_curriculum_raises_the_row_with_the_iteration() {
+    let runs = runs_dir("linear");
+    let mut sets = tiny(&runs, 6);
+    sets.extend(["env.terrain.spec=\"grid\"".into(), "env.terrain.curriculum=\"linear\"".into(), "env.terrain.linear_iterations=4".into(), "env.episode_length_s=0.1".into()]);
+    let (code, _, err) = train(&sets, &["--run-name", "l"]);
+    assert_eq!(code, 0, "{err}");
+    let levels: Vec<f64> = numbers(&runs.join("l")).iter().map(|r| r["Episode/terrain_level"].as_f64().unwrap()).collect();
+    // Rows 0, 2, 5, 7 for iterations 0..4 of 4 over 10 rows, then the hardest (9).
+    assert_eq!(levels[0], 0.0, "{levels:?}");
+    assert!(levels.windows(2).all(|w| w[1] >= w[0]), "{levels:?}");
+    assert_eq!(*levels.last().unwrap(), 9.0, "{levels:?}");
+}

@@ -325,6 +325,9 @@ pub struct TerrainSetup {
     pub max_init_level: usize,
     /// Random offset of the spawn point around the tile's spawn point, per axis (m).
     pub spawn_xy_noise: f64,
+    /// Linear curriculum: training iterations over which the row rises from the easiest to the
+    /// hardest (0 = the whole run, `train.iterations`).
+    pub linear_iterations: u64,
 }
 
 impl Default for TerrainSetup {
@@ -336,6 +339,7 @@ impl Default for TerrainSetup {
             curriculum: CurriculumMode::Game,
             max_init_level: 5,
             spawn_xy_noise: 1.0,
+            linear_iterations: 0,
         }
     }
 }
