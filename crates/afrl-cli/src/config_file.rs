@@ -11,6 +11,14 @@ pub struct ConfigFile {
     pub train: TrainConfig,
     pub env: afrl_sim::EnvConfig,
     pub ppo: afrl_ppo::PpoConfig,
+    pub method: MethodConfig,
+}
+
+/// The AF-RL method's parts (paper section 3): `[method.supervisor]` so far.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodConfig {
+    pub supervisor: afrl_method::SupervisorConfig,
 }
 
 /// The run itself: how many robots, how long, where to write.
@@ -89,6 +97,7 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
     cfg.env.validate().with_context(where_)?;
     cfg.ppo.validate().with_context(where_)?;
     cfg.train.validate().with_context(where_)?;
+    cfg.method.supervisor.validate().with_context(where_)?;
     Ok(cfg)
 }
 

@@ -5,13 +5,19 @@ use afrl_sim::VecEnv;
 
 pub struct G1Task {
     pub env: VecEnv,
+    /// The fuzzy stability supervisor, when `[method.supervisor] enabled = true`.
+    pub supervisor: Option<afrl_method::StabilitySupervisor>,
 }
 
 impl G1Task {
-    pub fn new(env: VecEnv) -> Self {
-        Self { env }
+    pub fn new(env: VecEnv, supervisor: Option<afrl_method::StabilitySupervisor>) -> Self {
+        Self { env, supervisor }
     }
 }
+
+/// With a supervisor, a task snapshot is this tag, the env snapshot's length (u64 LE), the env
+/// snapshot and the supervisor's state; without one it is the env snapshot alone.
+const WITH_SUPERVISOR: &[u8; 8] = b"AFRLSUP1";
 
 impl afrl_ppo::VecEnv for G1Task {
     fn num_envs(&self) -> usize {
@@ -35,6 +41,10 @@ impl afrl_ppo::VecEnv for G1Task {
     fn step(&mut self, actions: &[f32]) -> afrl_ppo::StepResult {
         // The learner always passes num_envs x 12 actions; a mismatch is a programming error.
         self.env.step(actions).expect("learner passed actions of the env's shape");
+        if let Some(sup) = self.supervisor.as_mut() {
+            // Multiplier counts and values were checked when the supervisor was built.
+            sup.update(&mut self.env).expect("supervisor multipliers fit the env");
+        }
         let mut extras = Vec::new();
         let eps = self.env.finished_episodes();
         if !eps.is_empty() {
@@ -53,6 +63,11 @@ impl afrl_ppo::VecEnv for G1Task {
             extras.push(("Episode/terrain_level".into(), levels.iter().sum::<usize>() as f32 / levels.len() as f32));
         }
         extras.push(("Env/fault_resets".into(), self.env.fault_resets() as f32));
+        if let Some(sup) = &self.supervisor {
+            let (s, m) = sup.means();
+            extras.push(("Method/stability_index".into(), s as f32));
+            extras.push(("Method/penalty_multiplier".into(), m as f32));
+        }
         afrl_ppo::StepResult {
             obs: self.env.obs().to_vec(),
             critic_obs: self.env.critic_obs().to_vec(),
@@ -64,10 +79,31 @@ impl afrl_ppo::VecEnv for G1Task {
     }
 
     fn save_state(&self) -> Option<Vec<u8>> {
-        Some(self.env.save_state())
+        let env = self.env.save_state();
+        Some(match &self.supervisor {
+            None => env,
+            Some(sup) => {
+                let mut out = WITH_SUPERVISOR.to_vec();
+                out.extend_from_slice(&(env.len() as u64).to_le_bytes());
+                out.extend_from_slice(&env);
+                out.extend_from_slice(&sup.save_state());
+                out
+            }
+        })
     }
 
     fn load_state(&mut self, state: &[u8]) -> Result<(), String> {
-        self.env.load_state(state)
+        let tagged = state.starts_with(WITH_SUPERVISOR);
+        match (self.supervisor.as_mut(), tagged) {
+            (None, false) => self.env.load_state(state),
+            (Some(sup), true) => {
+                let rest = &state[8..];
+                let len = rest.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap()) as usize).ok_or("truncated task snapshot")?;
+                let env = rest.get(8..8 + len).ok_or("truncated task snapshot")?;
+                self.env.load_state(env)?;
+                sup.load_state(&rest[8 + len..])
+            }
+            _ => Err("the checkpoint and this config disagree on [method.supervisor] enabled".into()),
+        }
     }
 }

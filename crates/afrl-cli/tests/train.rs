@@ -222,3 +222,31 @@ fn the_linear_curriculum_raises_the_row_with_the_iteration() {
     assert!(levels.windows(2).all(|w| w[1] >= w[0]), "{levels:?}");
     assert_eq!(*levels.last().unwrap(), 9.0, "{levels:?}");
 }
+
+#[test]
+fn the_fuzzy_supervisor_drives_training_and_resumes_exactly() {
+    let runs = runs_dir("supervisor");
+    let with = |n: u64| {
+        let mut s = tiny(&runs, n);
+        s.push("method.supervisor.enabled=true".into());
+        s
+    };
+    let (code, _, err) = train(&with(4), &["--run-name", "straight"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = train(&with(2), &["--run-name", "split"]);
+    assert_eq!(code, 0, "{err}");
+    let ckpt = runs.join("split/checkpoints/model_2.safetensors");
+    let (code, _, err) = train(&["train.iterations=4".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (numbers(&runs.join("straight")), numbers(&runs.join("split")));
+    assert_eq!(a, b, "2 + resume + 2 iterations equal 4 straight, supervisor state included");
+    for r in &a {
+        let m = r["Method/penalty_multiplier"].as_f64().unwrap();
+        let s = r["Method/stability_index"].as_f64().unwrap();
+        assert!((0.5..=4.0).contains(&m) && (0.0..=1.0).contains(&s), "{m} {s}");
+    }
+    // A checkpoint taken with the supervisor does not resume without it.
+    let (code, _, err) = train(&["method.supervisor.enabled=false".into(), "train.iterations=5".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("method.supervisor"), "{err}");
+}

@@ -336,6 +336,13 @@ impl VecEnv {
         let x = mj::view(&self.robots[robot].data).xpos();
         self.task.layout.feet.map(|b| [x[3 * b], x[3 * b + 1], x[3 * b + 2]])
     }
+    pub fn dof_vel(&self, robot: usize) -> [f64; 12] {
+        self.robots[robot].dof_vel(&self.task.layout)
+    }
+    /// Current penalty multiplier of a robot.
+    pub fn penalty_multiplier(&self, robot: usize) -> f32 {
+        self.robots[robot].penalty_multiplier
+    }
     pub fn torques(&self, robot: usize) -> [f64; 12] {
         self.robots[robot].torques
     }

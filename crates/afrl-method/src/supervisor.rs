@@ -1,0 +1,164 @@
+//! Velocity error and stability index per robot → the fuzzy engine (batched) → penalty
+//! multipliers in the env.
+
+use afrl_fuzzy::{Batch, Engine};
+use afrl_sim::VecEnv;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorConfig {
+    /// Drive the penalty multiplier during training (off: every multiplier stays 1).
+    pub enabled: bool,
+    /// FLL file of the supervisor; empty: the project's `controllers/stability_supervisor.fll`.
+    pub fll: String,
+    /// Velocity error is (|cmd_xy| - v · cmd_xy/|cmd_xy|) / this, clamped to [-1, 1] (m/s).
+    pub velocity_error_scale: f64,
+    /// Time constant of the average of the vibration measure (s).
+    pub stability_time_constant_s: f64,
+    /// Mean squared joint acceleration ((rad/s²)²) at which the stability index is exp(-1).
+    pub vibration_ref: f64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self { enabled: false, fll: String::new(), velocity_error_scale: 1.0, stability_time_constant_s: 0.25, vibration_ref: 2.0e4 }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorError {
+    #[error("invalid config value `method.supervisor.{key}` = {value}: {reason}")]
+    Config { key: &'static str, value: String, reason: &'static str },
+    #[error("cannot read the supervisor's FLL file {path}: {reason}")]
+    Fll { path: String, reason: String },
+    #[error("the supervisor's engine needs inputs `velocity_error`, `stability_index` and output `penalty_multiplier`; {0}")]
+    Variables(String),
+    #[error(transparent)]
+    Env(#[from] afrl_sim::EnvError),
+}
+
+impl SupervisorConfig {
+    pub fn validate(&self) -> Result<(), SupervisorError> {
+        let check = |key: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SupervisorError::Config { key, value: v.to_string(), reason: "must be a finite number > 0" })
+            }
+        };
+        check("velocity_error_scale", self.velocity_error_scale)?;
+        check("stability_time_constant_s", self.stability_time_constant_s)?;
+        check("vibration_ref", self.vibration_ref)
+    }
+}
+
+pub struct StabilitySupervisor {
+    cfg: SupervisorConfig,
+    engine: Engine,
+    batch: Batch,
+    inputs: [usize; 2],
+    output: usize,
+    last_dof_vel: Vec<[f64; 12]>,
+    vibration: Vec<f64>,
+    multipliers: Vec<f32>,
+    policy_dt: f64,
+}
+
+impl StabilitySupervisor {
+    pub fn new(cfg: SupervisorConfig, env: &VecEnv) -> Result<Self, SupervisorError> {
+        cfg.validate()?;
+        let text = if cfg.fll.is_empty() {
+            afrl_fuzzy::controllers::STABILITY_SUPERVISOR_FLL.to_string()
+        } else {
+            std::fs::read_to_string(&cfg.fll).map_err(|e| SupervisorError::Fll { path: cfg.fll.clone(), reason: e.to_string() })?
+        };
+        let engine = afrl_fuzzy::engine_from_fll(&text).map_err(|e| SupervisorError::Fll { path: if cfg.fll.is_empty() { "(built-in)".into() } else { cfg.fll.clone() }, reason: e.to_string() })?;
+        let find_in = |n: &str| engine.input_index(n).ok_or_else(|| SupervisorError::Variables(format!("input `{n}` is missing")));
+        let inputs = [find_in("velocity_error")?, find_in("stability_index")?];
+        let output = engine.output_index("penalty_multiplier").ok_or_else(|| SupervisorError::Variables("output `penalty_multiplier` is missing".into()))?;
+        let n = env.num_robots();
+        Ok(Self {
+            batch: engine.new_batch(n),
+            engine,
+            inputs,
+            output,
+            last_dof_vel: (0..n).map(|i| env.dof_vel(i)).collect(),
+            vibration: vec![0.0; n],
+            multipliers: vec![1.0; n],
+            policy_dt: env.config().sim.policy_dt(),
+            cfg,
+        })
+    }
+
+    pub fn config(&self) -> &SupervisorConfig {
+        &self.cfg
+    }
+
+    /// Signed, normalized velocity tracking error: positive when slower than commanded.
+    pub fn velocity_error(&self, cmd: [f64; 3], lin_vel: [f64; 3]) -> f64 {
+        let c = (cmd[0] * cmd[0] + cmd[1] * cmd[1]).sqrt();
+        let along = if c > 1e-9 { (lin_vel[0] * cmd[0] + lin_vel[1] * cmd[1]) / c } else { -(lin_vel[0] * lin_vel[0] + lin_vel[1] * lin_vel[1]).sqrt() };
+        ((c - along) / self.cfg.velocity_error_scale).clamp(-1.0, 1.0)
+    }
+
+    /// Stability index in [0, 1] (1 = smooth) of robot `i` from its averaged vibration.
+    pub fn stability_index(&self, i: usize) -> f64 {
+        (-self.vibration[i] / self.cfg.vibration_ref).exp()
+    }
+
+    pub fn multipliers(&self) -> &[f32] {
+        &self.multipliers
+    }
+
+    /// Call after every `env.step`: updates each robot's vibration average (restarted where an
+    /// episode ended), evaluates the supervisor for all robots in one batch and sets the
+    /// multipliers that the env applies from its next step.
+    pub fn update(&mut self, env: &mut VecEnv) -> Result<(), SupervisorError> {
+        let alpha = (self.policy_dt / self.cfg.stability_time_constant_s).min(1.0);
+        for i in 0..env.num_robots() {
+            let qd = env.dof_vel(i);
+            if env.dones()[i] {
+                self.vibration[i] = 0.0;
+            } else {
+                let acc2 = (0..12).map(|j| ((qd[j] - self.last_dof_vel[i][j]) / self.policy_dt).powi(2)).sum::<f64>() / 12.0;
+                self.vibration[i] += alpha * (acc2 - self.vibration[i]);
+            }
+            self.last_dof_vel[i] = qd;
+            let e = self.velocity_error(env.command(i), env.base_state(i).lin_vel);
+            let s = self.stability_index(i);
+            self.batch.input_mut(self.inputs[0])[i] = e;
+            self.batch.input_mut(self.inputs[1])[i] = s;
+        }
+        self.engine.process_batch(&mut self.batch);
+        for (m, &v) in self.multipliers.iter_mut().zip(self.batch.output(self.output)) {
+            // A NaN (no rule fired in a custom engine) leaves the penalties unscaled.
+            *m = if v.is_finite() { v.max(0.0) as f32 } else { 1.0 };
+        }
+        env.set_penalty_multipliers(&self.multipliers)?;
+        Ok(())
+    }
+
+    /// The supervisor's own state (vibration averages, last joint velocities), so a resumed
+    /// run continues exactly.
+    pub fn save_state(&self) -> Vec<u8> {
+        serde_json::to_vec(&(&self.vibration, &self.last_dof_vel, &self.multipliers)).expect("serializable")
+    }
+
+    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let (v, q, m): (Vec<f64>, Vec<[f64; 12]>, Vec<f32>) = serde_json::from_slice(bytes).map_err(|e| format!("supervisor state: {e}"))?;
+        if v.len() != self.vibration.len() || q.len() != v.len() || m.len() != v.len() {
+            return Err(format!("supervisor state has {} robots, this run {}", v.len(), self.vibration.len()));
+        }
+        (self.vibration, self.last_dof_vel, self.multipliers) = (v, q, m);
+        Ok(())
+    }
+
+    /// Mean stability index and multiplier over the robots, for logging.
+    pub fn means(&self) -> (f64, f64) {
+        let n = self.multipliers.len() as f64;
+        let s = (0..self.multipliers.len()).map(|i| self.stability_index(i)).sum::<f64>() / n;
+        let m = self.multipliers.iter().map(|&v| v as f64).sum::<f64>() / n;
+        (s, m)
+    }
+}
