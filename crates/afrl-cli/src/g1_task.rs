@@ -7,11 +7,13 @@ pub struct G1Task {
     pub env: VecEnv,
     /// The fuzzy stability supervisor, when `[method.supervisor] enabled = true`.
     pub supervisor: Option<afrl_method::StabilitySupervisor>,
+    /// Whether the supervisor's multipliers apply (from `start_iteration` on).
+    pub supervise: bool,
 }
 
 impl G1Task {
     pub fn new(env: VecEnv, supervisor: Option<afrl_method::StabilitySupervisor>) -> Self {
-        Self { env, supervisor }
+        Self { env, supervisor, supervise: true }
     }
 }
 
@@ -43,7 +45,7 @@ impl afrl_ppo::VecEnv for G1Task {
         self.env.step(actions).expect("learner passed actions of the env's shape");
         if let Some(sup) = self.supervisor.as_mut() {
             // Multiplier counts and values were checked when the supervisor was built.
-            sup.update(&mut self.env).expect("supervisor multipliers fit the env");
+            sup.update(&mut self.env, self.supervise).expect("supervisor multipliers fit the env");
         }
         let mut extras = Vec::new();
         let eps = self.env.finished_episodes();

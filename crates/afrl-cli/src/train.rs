@@ -164,6 +164,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let mut saved_at = start_it;
     while learner.iteration < total {
         set_linear_curriculum(&mut task, &cfg, learner.iteration);
+        task.supervise = learner.iteration >= cfg.method.supervisor.start_iteration;
         let s = learner.iterate(&mut task)?;
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();

@@ -250,3 +250,15 @@ fn the_fuzzy_supervisor_drives_training_and_resumes_exactly() {
     assert_ne!(code, 0);
     assert!(err.contains("method.supervisor"), "{err}");
 }
+
+#[test]
+fn the_supervisor_waits_for_its_start_iteration() {
+    let runs = runs_dir("sup-start");
+    let mut sets = tiny(&runs, 4);
+    sets.extend(["method.supervisor.enabled=true".into(), "method.supervisor.start_iteration=2".into()]);
+    let (code, _, err) = train(&sets, &["--run-name", "s"]);
+    assert_eq!(code, 0, "{err}");
+    let m: Vec<f64> = numbers(&runs.join("s")).iter().map(|r| r["Method/penalty_multiplier"].as_f64().unwrap()).collect();
+    assert_eq!(&m[..2], &[1.0, 1.0], "{m:?}");
+    assert!(m[2] != 1.0 && m[3] != 1.0, "{m:?}");
+}

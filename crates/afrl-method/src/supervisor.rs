@@ -18,11 +18,14 @@ pub struct SupervisorConfig {
     pub stability_time_constant_s: f64,
     /// Mean squared joint acceleration ((rad/s²)²) at which the stability index is exp(-1).
     pub vibration_ref: f64,
+    /// Training iteration from which the multipliers are applied (before it they stay 1 while the
+    /// inputs are still tracked), e.g. after the exploration noise has come down.
+    pub start_iteration: u64,
 }
 
 impl Default for SupervisorConfig {
     fn default() -> Self {
-        Self { enabled: false, fll: String::new(), velocity_error_scale: 1.0, stability_time_constant_s: 0.25, vibration_ref: 2.0e4 }
+        Self { enabled: false, fll: String::new(), velocity_error_scale: 1.0, stability_time_constant_s: 0.25, vibration_ref: 2.0e4, start_iteration: 0 }
     }
 }
 
@@ -112,9 +115,9 @@ impl StabilitySupervisor {
     }
 
     /// Call after every `env.step`: updates each robot's vibration average (restarted where an
-    /// episode ended), evaluates the supervisor for all robots in one batch and sets the
-    /// multipliers that the env applies from its next step.
-    pub fn update(&mut self, env: &mut VecEnv) -> Result<(), SupervisorError> {
+    /// episode ended), evaluates the supervisor for all robots in one batch and, if `apply`, sets
+    /// the multipliers that the env applies from its next step (otherwise they stay 1).
+    pub fn update(&mut self, env: &mut VecEnv, apply: bool) -> Result<(), SupervisorError> {
         let alpha = (self.policy_dt / self.cfg.stability_time_constant_s).min(1.0);
         for i in 0..env.num_robots() {
             let qd = env.dof_vel(i);
@@ -133,7 +136,7 @@ impl StabilitySupervisor {
         self.engine.process_batch(&mut self.batch);
         for (m, &v) in self.multipliers.iter_mut().zip(self.batch.output(self.output)) {
             // A NaN (no rule fired in a custom engine) leaves the penalties unscaled.
-            *m = if v.is_finite() { v.max(0.0) as f32 } else { 1.0 };
+            *m = if apply && v.is_finite() { v.max(0.0) as f32 } else { 1.0 };
         }
         env.set_penalty_multipliers(&self.multipliers)?;
         Ok(())

@@ -34,7 +34,7 @@ fn run(robots: usize, steps: usize, noise: f32, cmd: [f64; 3]) -> (f64, f64, Sta
         a.iter_mut().for_each(|x| *x += sign * noise);
         env.step(&a).unwrap();
         pol.reset(env.dones());
-        sup.update(&mut env).unwrap();
+        sup.update(&mut env, true).unwrap();
         if k >= steps / 2 {
             let (s, m) = sup.means();
             s_sum += s;
