@@ -173,25 +173,20 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
     let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
     for _ in 0..steps {
         policy.act(env.obs(), &mut actions)?;
-        // Positions before the step, so a robot that falls is measured up to its fall.
-        for i in 0..robots {
-            if alive[i] {
-                last_pos[i] = env.base_state(i).pos;
-            }
-        }
         env.step(&actions)?;
         policy.reset(env.dones());
         for i in 0..robots {
             if !alive[i] {
                 continue;
             }
+            // A robot that falls keeps the position it had before the falling step.
             if env.fell()[i] || env.dones()[i] {
                 alive[i] = false;
                 continue;
             }
             alive_steps[i] += 1;
-            last_pos[i] = env.base_state(i).pos;
             let b = env.base_state(i);
+            last_pos[i] = b.pos;
             err_sum += ((cmd[0] - b.lin_vel[0]).powi(2) + (cmd[1] - b.lin_vel[1]).powi(2)).sqrt();
             yaw_err_sum += (cmd[2] - b.ang_vel[2]).abs();
             err_n += 1;

@@ -25,6 +25,46 @@ pub struct EnvBench {
     pub raw_resets: usize,
 }
 
+/// One policy step's worth of bare physics for one robot: reset a fallen (or never started)
+/// robot to the default pose, then `decimation` steps of `mj_step` under PD-hold torques.
+/// Shared by the rayon loop and the MuJoCo batch-API loop, so both time the same work.
+struct BareLoop {
+    qadr: [usize; NUM_DOF],
+    vadr: [usize; NUM_DOF],
+    kp: [f64; NUM_DOF],
+    kd: [f64; NUM_DOF],
+    spawn: f64,
+    decimation: usize,
+}
+
+impl BareLoop {
+    /// Returns 1 if the robot had fallen and was reset. `m` and `d` must be a valid model and
+    /// its data, used by no one else during the call.
+    unsafe fn round(&self, m: *const mujoco_rs::mujoco_c::mjModel, d: *mut mujoco_rs::mujoco_c::mjData) -> usize {
+        use mujoco_rs::mujoco_c::{mj_resetData, mj_step};
+        let (nq, nv, nu) = unsafe { ((*m).nq as usize, (*m).nv as usize, (*m).nu as usize) };
+        let (fallen, fresh) = unsafe { (*(*d).qpos.add(2) < 0.5, (*d).time == 0.0) };
+        if fallen || fresh {
+            unsafe { mj_resetData(m, d) };
+            let qpos = unsafe { std::slice::from_raw_parts_mut((*d).qpos, nq) };
+            qpos[2] = self.spawn;
+            for i in 0..NUM_DOF {
+                qpos[self.qadr[i]] = DEFAULT_POSE[i];
+            }
+        }
+        for _ in 0..self.decimation {
+            let (qpos, qvel, ctrl) = unsafe {
+                (std::slice::from_raw_parts((*d).qpos, nq), std::slice::from_raw_parts((*d).qvel, nv), std::slice::from_raw_parts_mut((*d).ctrl, nu))
+            };
+            for i in 0..NUM_DOF {
+                ctrl[i] = (self.kp[i] * (DEFAULT_POSE[i] - qpos[self.qadr[i]]) - self.kd[i] * qvel[self.vadr[i]]).clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i]);
+            }
+            unsafe { mj_step(m, d) };
+        }
+        usize::from(fallen)
+    }
+}
+
 /// Transitions/s of the env alone (zero actions), e.g. on a terrain.
 pub fn bench_env_only(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<f64, EnvError> {
     let mut env = VecEnv::new(cfg, robots, seed)?;
@@ -66,32 +106,11 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
     let model = build_model(&cfg)?;
     let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
     let pool = thread_pool(cfg.threads)?;
+    let bare = BareLoop { qadr: layout.qadr, vadr: layout.vadr, kp: cfg.control.kp, kd: cfg.control.kd, spawn: cfg.init.spawn_height, decimation };
     let mut datas: Vec<mj::Data> = (0..robots).map(|_| mj::Data::new(Box::new(model.clone()))).collect();
-    let reset = |d: &mut mj::Data| {
-        mj::reset(d);
-        let mut w = mj::view_mut(d);
-        w.qpos()[2] = cfg.init.spawn_height;
-        for i in 0..NUM_DOF {
-            w.qpos()[layout.qadr[i]] = DEFAULT_POSE[i];
-        }
-    };
-    datas.iter_mut().for_each(reset);
     let round = |d: &mut mj::Data| -> usize {
-        for _ in 0..decimation {
-            let v = mj::view(d);
-            let tau: [f64; NUM_DOF] = std::array::from_fn(|i| {
-                (cfg.control.kp[i] * (DEFAULT_POSE[i] - v.qpos()[layout.qadr[i]]) - cfg.control.kd[i] * v.qvel()[layout.vadr[i]])
-                    .clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i])
-            });
-            mj::view_mut(d).ctrl().copy_from_slice(&tau);
-            mj::step(d);
-        }
-        if mj::view(d).qpos()[2] < 0.5 {
-            reset(d);
-            1
-        } else {
-            0
-        }
+        let m: *const mujoco_rs::mujoco_c::mjModel = d.model().ffi();
+        unsafe { bare.round(m, d.ffi_mut()) }
     };
     pool.install(|| {
         for _ in 0..10 {
@@ -107,31 +126,8 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
     let transitions = (robots * steps) as f64;
     let mjb_apply_transitions_per_s = if with_batch_api {
         let mut batch = crate::mjbatch::Batch::new(model.ffi(), robots, pool.current_num_threads()).map_err(|e| EnvError::Threads(threads, e))?;
-        let kp = cfg.control.kp;
-        let kd = cfg.control.kd;
-        let spawn = cfg.init.spawn_height;
-        let qadr = layout.qadr;
-        let vadr = layout.vadr;
-        let f = move |m: *const mujoco_rs::mujoco_c::mjModel, d: *mut mujoco_rs::mujoco_c::mjData| unsafe {
-            let (mm, dd) = (&*m, &mut *d);
-            let qpos = std::slice::from_raw_parts_mut(dd.qpos, mm.nq as usize);
-            if qpos[2] < 0.5 || dd.time == 0.0 {
-                mujoco_rs::mujoco_c::mj_resetData(m, d);
-                let qpos = std::slice::from_raw_parts_mut(dd.qpos, mm.nq as usize);
-                qpos[2] = spawn;
-                for i in 0..NUM_DOF {
-                    qpos[qadr[i]] = DEFAULT_POSE[i];
-                }
-            }
-            for _ in 0..decimation {
-                let qpos = std::slice::from_raw_parts(dd.qpos, mm.nq as usize);
-                let qvel = std::slice::from_raw_parts(dd.qvel, mm.nv as usize);
-                let ctrl = std::slice::from_raw_parts_mut(dd.ctrl, mm.nu as usize);
-                for i in 0..NUM_DOF {
-                    ctrl[i] = (kp[i] * (DEFAULT_POSE[i] - qpos[qadr[i]]) - kd[i] * qvel[vadr[i]]).clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i]);
-                }
-                mujoco_rs::mujoco_c::mj_step(m, d);
-            }
+        let f = |m: *const mujoco_rs::mujoco_c::mjModel, d: *mut mujoco_rs::mujoco_c::mjData| unsafe {
+            bare.round(m, d);
         };
         for _ in 0..10 {
             batch.apply(&f);

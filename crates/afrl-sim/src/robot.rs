@@ -376,7 +376,6 @@ impl Robot {
             self.window = ctx.ground.window_for(self.origin[0], self.origin[1]);
             ctx.ground.write_window(&mut self.data, g, self.window);
         }
-        // After the window moved: resetting computes the frames of the world geoms.
         mj::reset(&mut self.data);
         let init = &cfg.init;
         let mut q = [0.0; NUM_DOF];
