@@ -58,6 +58,11 @@ pub struct PlayReport {
     /// Robots that never met the fall criterion (base < 0.3 m, |pitch| or |roll| > 0.5 rad).
     pub survival_rate: f64,
     pub falls: usize,
+    /// Robots that walked to within 1 m of the terrain's edge, where the env ends their episode
+    /// as a time-out; they count as survivors, measured up to that point.
+    pub edge_reached: usize,
+    /// Flat border (m) around a single evaluation tile, widened so the commanded walk fits.
+    pub border_m: f64,
     /// Mean displacement along world x until the end or the first fall (m).
     pub mean_dx_m: f64,
     /// Mean of each robot's displacement along x divided by its time upright (m/s).
@@ -114,6 +119,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
     if let Some(t) = &a.terrain {
         cfg.terrain.spec = t.clone();
     }
+    fit_walk_on_terrain(&mut cfg, cmd, a.seconds)?;
     // No time-out inside the run: one episode per robot.
     cfg.episode_length_s = cfg.episode_length_s.max(a.seconds + 1.0);
     cfg.validate()?;
@@ -137,7 +143,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{} robots on {}, {:.1} s at cmd ({}, {}, {}), dt {} x {}:\n  survival {:.1}% ({} falls)\n  mean dx {:.2} m, mean vx {:.3} m/s, tracking error {:.3} m/s, mean dz {:.2} m",
+            "{} robots on {}, {:.1} s at cmd ({}, {}, {}), dt {} x {}:\n  survival {:.1}% ({} falls, {} reached the terrain's edge)\n  mean dx {:.2} m, mean vx {:.3} m/s, tracking error {:.3} m/s, mean dz {:.2} m",
             report.robots,
             report.terrain,
             report.seconds,
@@ -148,11 +154,26 @@ pub fn run(a: PlayArgs) -> Result<()> {
             report.decimation,
             100.0 * report.survival_rate,
             report.falls,
+            report.edge_reached,
             report.mean_dx_m,
             report.mean_vx_mps,
             report.tracking_error_mps,
             report.mean_dz_m
         );
+    }
+    Ok(())
+}
+
+/// Widens the flat border around a single evaluation tile so that a robot walking at the
+/// commanded speed for the whole run stays on the terrain (the border is flat at height 0, the
+/// edge height of stairs, slope and flat tiles). A grid keeps its layout; a robot that reaches its edge is reported in `edge_reached`.
+pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds: f64) -> Result<()> {
+    if let Ok(afrl_terrain::TerrainSpec::Single(_)) = cfg.terrain.spec.parse::<afrl_terrain::TerrainSpec>() {
+        // The walk, plus the env's 1 m edge margin, plus 1 m of slack; measured from the tile's
+        // edge, which is the least any spawn point has in front of it.
+        let walk = cmd[0].hypot(cmd[1]) * seconds + 2.0;
+        let g = &mut cfg.terrain.generator;
+        g.border = g.border.max(walk);
     }
     Ok(())
 }
@@ -168,6 +189,7 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
     let start: Vec<[f64; 3]> = (0..robots).map(|i| env.base_state(i).pos).collect();
     let mut last_pos = start.clone();
     let mut alive = vec![true; robots];
+    let mut edge = vec![false; robots];
     let mut alive_steps = vec![0usize; robots];
     let (mut err_sum, mut yaw_err_sum, mut err_n) = (0.0, 0.0, 0usize);
     let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
@@ -179,9 +201,11 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
             if !alive[i] {
                 continue;
             }
-            // A robot that falls keeps the position it had before the falling step.
+            // A robot that falls keeps the position it had before the falling step; one that
+            // reaches the terrain's edge (a time-out: episodes outlast the run) stops there.
             if env.fell()[i] || env.dones()[i] {
                 alive[i] = false;
+                edge[i] = !env.fell()[i] && env.time_outs()[i];
                 continue;
             }
             alive_steps[i] += 1;
@@ -192,7 +216,9 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
             err_n += 1;
         }
     }
-    let falls = alive.iter().filter(|a| !**a).count();
+    let edge_reached = edge.iter().filter(|e| **e).count();
+    let falls = alive.iter().filter(|a| !**a).count() - edge_reached;
+    let border_m = env.config().terrain.generator.border;
     let ground_z: Vec<f64> = (0..robots).map(|i| env.robot_origin(i)[2]).collect();
     let dz: Vec<f64> = (0..robots).map(|i| env.ground().height(last_pos[i][0], last_pos[i][1]) - ground_z[i]).collect();
     let terrain = env.config().terrain.spec.clone();
@@ -211,6 +237,8 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
         decimation,
         survival_rate: (robots - falls) as f64 / robots as f64,
         falls,
+        edge_reached,
+        border_m,
         mean_dx_m: mean(&dx),
         mean_vx_mps: mean(&vx),
         tracking_error_mps: if err_n > 0 { err_sum / err_n as f64 } else { f64::NAN },

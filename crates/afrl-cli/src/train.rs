@@ -132,7 +132,14 @@ pub fn run(a: TrainArgs) -> Result<()> {
         }
         truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
     } else if let Some(init) = &a.init_from {
-        learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;
+        let r = learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;
+        eprintln!(
+            "initialized from {}: {} tensors loaded{}{}",
+            init.display(),
+            r.loaded.len(),
+            if r.fresh.is_empty() { String::new() } else { format!(", fresh: {}", r.fresh.join(" ")) },
+            r.widened.iter().map(|(n, a, b)| format!(", {n} widened from {a} to {b} inputs (new ones zero)")).collect::<String>()
+        );
     }
     let mut log = afrl_runlog::RunLog::open(&run.root)?;
 

@@ -174,3 +174,35 @@ fn export_refuses_files_without_an_actor() {
     assert_ne!(code, 0);
     assert!(err.contains("actor.0.weight") && !out.exists(), "{err}");
 }
+
+/// The committed flat walker.
+fn walker() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/flat-walk/policy.safetensors")
+}
+
+#[test]
+fn play_fits_the_walk_on_a_single_tile_and_reports_the_edge_of_a_grid() {
+    let w = walker();
+    let p = w.to_str().unwrap();
+    // A single tile gets a border wide enough for 20 s at 0.5 m/s: the walker walks it all.
+    let (code, out, err) = afrl(&["play", "--policy", p, "--terrain", "flat", "--cmd", "0.5,0,0", "--seconds", "20", "--robots", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["survival_rate"], 1.0, "{out}");
+    assert_eq!(v["edge_reached"], 0, "{out}");
+    assert!(v["border_m"].as_f64().unwrap() >= 12.0, "{out}");
+    assert!(v["mean_dx_m"].as_f64().unwrap() > 7.5, "{out}");
+    // A one-tile grid keeps its 4 m border: the walker reaches the edge (7 m) before 20 s,
+    // which is reported as such, not as a fall.
+    let cfg = tmp("one-tile-grid.toml");
+    std::fs::write(&cfg, "[env.terrain.generator]\nnum_rows = 1\ncolumns = [{kind = \"flat\", range = [0.0, 0.0]}]\n").unwrap();
+    let (code, out, err) =
+        afrl(&["play", "--policy", p, "--config", cfg.to_str().unwrap(), "--terrain", "grid", "--cmd", "0.5,0,0", "--seconds", "20", "--robots", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["edge_reached"], 2, "{out}");
+    assert_eq!(v["falls"], 0, "{out}");
+    assert_eq!(v["survival_rate"], 1.0, "{out}");
+    let dx = v["mean_dx_m"].as_f64().unwrap();
+    assert!(dx > 6.0 && dx < 7.5, "stopped at the edge: {out}");
+}

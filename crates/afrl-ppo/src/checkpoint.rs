@@ -79,6 +79,16 @@ fn read_memory(st: &SafeTensors, prefix: &str, hidden: usize) -> Result<Option<M
     }
 }
 
+/// What `Learner::load_weights` did with each tensor.
+#[derive(Debug, Default, Clone)]
+pub struct InitReport {
+    pub loaded: Vec<String>,
+    /// Left at their fresh initialization (the critic, when the file is an actor alone).
+    pub fresh: Vec<String>,
+    /// (name, input columns in the file, input columns here): the rest were zeroed.
+    pub widened: Vec<(String, usize, usize)>,
+}
+
 impl Learner {
     fn weight_tensors(&self, t: &mut Tensors, indices: &[usize]) {
         for &i in indices {
@@ -120,11 +130,56 @@ impl Learner {
     }
 
     /// Loads weights only (`--init-from`): optimizer, iteration and RNG stay fresh.
-    pub fn load_weights(&mut self, path: &Path) -> Result<(), PpoError> {
+    ///
+    /// The file may be a full checkpoint or an exported actor (rsl_rl names, as written by
+    /// `export_actor` or by rsl_rl/unitree_rl_gym): then the critic keeps its fresh weights.
+    /// A first-layer input weight with fewer input columns than this model's (a blind actor
+    /// initializing one that also sees the height scan, which is appended after the
+    /// proprioceptive inputs) is copied into the first columns and the new ones are zero, so
+    /// the loaded policy acts exactly as before until training gives the new inputs weight.
+    pub fn load_weights(&mut self, path: &Path) -> Result<InitReport, PpoError> {
         let buf = read(path)?;
         let st = SafeTensors::deserialize(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
-        self.params = self.read_params(&st, "")?;
-        Ok(())
+        let mut actor = self.spec.actor_param_indices();
+        actor.push(self.spec.std);
+        let critic: Vec<usize> = (0..self.spec.params.len()).filter(|i| !actor.contains(i)).collect();
+        let present = |i: &usize| st.tensor(&self.spec.params[*i].name).is_ok();
+        let with_critic = critic.iter().any(present);
+        if with_critic && !critic.iter().all(present) {
+            let missing: Vec<&str> = critic.iter().filter(|i| !present(i)).map(|&i| self.spec.params[i].name.as_str()).collect();
+            return Err(PpoError::Checkpoint(format!("{} has part of a critic: missing {}", path.display(), missing.join(", "))));
+        }
+        let mut report = InitReport::default();
+        let mut params = self.params.clone();
+        let inputs = [self.spec.dims.num_obs, self.spec.dims.num_critic_obs];
+        for (i, p) in self.spec.params.iter().enumerate() {
+            // rsl_rl's and unitree_rl_gym's deployable actors carry no `std`: it then starts
+            // from the config's init_noise_std.
+            if (!with_critic && critic.contains(&i)) || (i == self.spec.std && st.tensor(&p.name).is_err()) {
+                report.fresh.push(p.name.clone());
+                continue;
+            }
+            let t = st.tensor(&p.name).map_err(|_| PpoError::Checkpoint(format!("{} lacks tensor {}", path.display(), p.name)))?;
+            let data = floats(&t)?;
+            let dst = &mut params[p.offset..p.offset + p.len];
+            let first_layer = p.name.ends_with("weight_ih_l0") || p.name.ends_with(".0.weight");
+            let shape = t.shape();
+            if shape == p.shape.as_slice() {
+                dst.copy_from_slice(&data);
+            } else if first_layer && p.shape.len() == 2 && shape.len() == 2 && shape[0] == p.shape[0] && shape[1] < p.shape[1] && inputs.contains(&p.shape[1]) {
+                let (rows, have, want) = (p.shape[0], shape[1], p.shape[1]);
+                for r in 0..rows {
+                    dst[r * want..r * want + have].copy_from_slice(&data[r * have..(r + 1) * have]);
+                    dst[r * want + have..(r + 1) * want].fill(0.0);
+                }
+                report.widened.push((p.name.clone(), have, want));
+            } else {
+                return Err(PpoError::Checkpoint(format!("{} has shape {:?}, the model expects {:?}", p.name, shape, p.shape)));
+            }
+            report.loaded.push(p.name.clone());
+        }
+        self.params = params;
+        Ok(report)
     }
 
     fn read_params(&self, st: &SafeTensors, prefix: &str) -> Result<Vec<f32>, PpoError> {

@@ -132,3 +132,72 @@ fn hidden_states_carry_across_iterations_and_reset_at_episode_ends() {
     assert_eq!(l.storage.mem_a0.as_ref(), ro.mem_a.as_ref());
     assert_eq!(l.storage.mem_c0.as_ref(), ro.mem_c.as_ref());
 }
+
+/// `--init-from` an exported actor (rsl_rl layout): the actor's weights load, the critic and
+/// (when the file has none) the noise std keep their fresh values; a first layer with fewer
+/// inputs is widened with zero columns.
+#[test]
+fn init_from_an_exported_actor_keeps_a_fresh_critic_and_widens_a_narrower_input() {
+    let dir = std::env::temp_dir().join(format!("afrl-ppo-init-actor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut env = PointMass::new(32, 40, 5);
+    let mut trained = Learner::for_env(config(), &env).unwrap();
+    trained.iterate(&mut env).unwrap();
+    let actor_file = dir.join("actor.safetensors");
+    trained.export_actor(&actor_file).unwrap();
+
+    let fresh = Learner::for_env(PpoConfig { seed: 77, ..config() }, &env).unwrap();
+    let mut init = Learner::for_env(PpoConfig { seed: 77, ..config() }, &env).unwrap();
+    let report = init.load_weights(&actor_file).unwrap();
+    let spec = &init.spec;
+    let mut actor = spec.actor_param_indices();
+    actor.push(spec.std);
+    for (i, p) in spec.params.iter().enumerate() {
+        let r = p.offset..p.offset + p.len;
+        if actor.contains(&i) {
+            assert_eq!(init.params[r.clone()], trained.params[r], "{} comes from the actor file", p.name);
+        } else {
+            assert_eq!(init.params[r.clone()], fresh.params[r], "{} stays fresh", p.name);
+            assert!(report.fresh.contains(&p.name));
+        }
+    }
+    assert!(report.widened.is_empty());
+
+    // The same actor without `std` and with one input column fewer in its first layer.
+    let buf = std::fs::read(&actor_file).unwrap();
+    let st = SafeTensors::deserialize(&buf).unwrap();
+    let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let first = spec.params.iter().find(|p| p.name == "memory.weight_ih_l0").unwrap().clone();
+    let (rows, cols) = (first.shape[0], first.shape[1]);
+    for (name, t) in st.tensors() {
+        if name == "std" {
+            continue;
+        }
+        let (shape, data) = if name == "memory.weight_ih_l0" {
+            let d: Vec<u8> = t.data().chunks(4 * cols).flat_map(|row| row[..4 * (cols - 1)].to_vec()).collect();
+            (vec![rows, cols - 1], d)
+        } else {
+            (t.shape().to_vec(), t.data().to_vec())
+        };
+        tensors.push((name.to_string(), shape, data));
+    }
+    let views: Vec<(String, safetensors::tensor::TensorView)> =
+        tensors.iter().map(|(n, s, d)| (n.clone(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), d).unwrap())).collect();
+    let narrow = dir.join("narrow.safetensors");
+    std::fs::write(&narrow, safetensors::serialize(views, None).unwrap()).unwrap();
+    let mut init = Learner::for_env(PpoConfig { seed: 77, ..config() }, &env).unwrap();
+    let report = init.load_weights(&narrow).unwrap();
+    assert_eq!(report.widened, vec![("memory.weight_ih_l0".to_string(), cols - 1, cols)]);
+    assert!(report.fresh.contains(&"std".to_string()));
+    let got = &init.params[first.offset..first.offset + first.len];
+    let want = &trained.params[first.offset..first.offset + first.len];
+    for r in 0..rows {
+        assert_eq!(got[r * cols..r * cols + cols - 1], want[r * cols..r * cols + cols - 1]);
+        assert_eq!(got[r * cols + cols - 1], 0.0, "the new input starts with zero weight");
+    }
+    let s = spec.std;
+    let sr = spec.params[s].offset..spec.params[s].offset + spec.params[s].len;
+    assert_eq!(init.params[sr.clone()], fresh.params[sr]);
+
+    std::fs::remove_dir_all(&dir).unwrap();
+}

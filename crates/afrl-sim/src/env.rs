@@ -361,7 +361,14 @@ impl VecEnv {
         mj::forward(d);
     }
 
-    /// Terrain row, spawn origin and heightfield window centre (world x, y) of a robot.
+    /// Centre (world x, y) of the heightfield window a robot carries; None on the plane.
+    pub fn window_centre(&self, robot: usize) -> Option<[f64; 2]> {
+        let t = self.task.ground.terrain.as_ref()?;
+        let w = self.robots[robot].window();
+        Some([t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h])
+    }
+
+    /// Spawn point of a robot's current episode (world; z is the ground height there).
     pub fn robot_origin(&self, robot: usize) -> [f64; 3] {
         self.robots[robot].origin
     }
@@ -370,7 +377,7 @@ impl VecEnv {
     /// by ray casting (tests compare it with the terrain's own heights).
     pub fn raycast_ground(&self, robot: usize, x: f64, y: f64) -> f64 {
         let top = 50.0;
-        top - mj::ray_to_world(&self.robots[robot].data, [x, y, top], [0.0, 0.0, -1.0])
+        top - mj::ray_to_ground(&self.robots[robot].data, [x, y, top], [0.0, 0.0, -1.0], crate::ground::GROUND_GROUP)
     }
 
     /// Makes a robot's state non-finite, as a diverging simulation would; the next step must

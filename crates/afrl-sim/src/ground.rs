@@ -3,12 +3,24 @@
 //! A whole training grid (10 x 4 tiles of 8 m at 5 cm) holds millions of samples, and each robot
 //! owns its MuJoCo model (for per-robot friction and mass), so no robot carries the whole grid:
 //! each carries a square window of it, centred on a grid sample near the robot, and the window is
-//! moved along (data rewritten, geom moved) when the robot walks toward its edge. Under the
+//! moved along (data rewritten, window moved) when the robot walks toward its edge. Under the
 //! robot the window is exactly the global terrain, so contacts are those of the full terrain.
+//!
+//! The heightfield geom sits on a mocap body and the window moves through `mocap_pos`. An
+//! earlier version put the geom on the world body and moved it through `geom_pos`: MuJoCo's
+//! mid-phase keeps the world body's bounding volumes where the geom was compiled, so once a
+//! robot walked out of that compiled box ([-6, 6]^2 m around the origin for a 12 m window) its
+//! contacts were culled and it fell through the ground (issue 8). A mocap body's bounding
+//! volumes are recomputed from its pose every step, so a moved window collides everywhere.
 
 use crate::mj;
 use afrl_terrain::Terrain;
 use mujoco_rs::prelude::MjModel;
+
+/// Name of the mocap body that carries a robot's heightfield window.
+pub const TERRAIN_BODY: &str = "terrain_window";
+/// Geom group of the ground (plane or heightfield) and nothing else, so rays can see only it.
+pub const GROUND_GROUP: usize = 2;
 
 pub struct Ground {
     pub terrain: Option<Terrain>,
@@ -43,14 +55,14 @@ impl Ground {
         match &self.terrain {
             None => (
                 String::new(),
-                format!(r#"<geom name="floor" type="plane" size="0 0 0.05" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#),
+                format!(r#"<geom name="floor" type="plane" size="0 0 0.05" group="{GROUND_GROUP}" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#),
             ),
             Some(t) => {
                 let r = (self.window - 1) as f64 * t.h / 2.0;
                 (
-                    format!(r#"<hfield name="terrain" nrow="{w}" ncol="{w}" size="{r} {r} {e} 1.0"/>"#, w = self.window, e = self.elevation),
+                    format!(r#"<hfield name="terrain" nrow="{w}" ncol="{w}" size="{r} {r} {e} 0.1"/>"#, w = self.window, e = self.elevation),
                     format!(
-                        r#"<geom name="terrain" type="hfield" hfield="terrain" pos="0 0 {z}" friction="{f} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.6 0.65 0.6 1"/>"#,
+                        r#"<body name="{TERRAIN_BODY}" mocap="true" pos="0 0 {z}"><geom name="terrain" type="hfield" hfield="terrain" group="{GROUND_GROUP}" friction="{f} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.6 0.65 0.6 1"/></body>"#,
                         z = self.zmin,
                         f = t.friction
                     ),
@@ -98,13 +110,13 @@ impl Ground {
         (x - cx).abs() > half - margin || (y - cy).abs() > half - margin
     }
 
-    /// Writes the window's heights into a robot's model and moves the heightfield geom there.
-    /// A geom compiled at its body's origin is marked "same frame as the body", and MuJoCo then
-    /// ignores its `geom_pos`; the mark is cleared so the moved position counts. The world
-    /// position in `data` is moved too, so the change holds before the next kinematics pass.
+    /// Writes the window's heights into a robot's model and moves the window's mocap body there.
+    /// The body's position is written to the model as well as to `mocap_pos`, because
+    /// `mj_resetData` sets `mocap_pos` from the model, and to the body's world position in
+    /// `data`, so rays see the move before the next kinematics pass.
     /// MuJoCo's heightfield: sample (row r, column c) lies at x = (2c/(ncol-1) - 1) size_x,
     /// y = (2r/(nrow-1) - 1) size_y around the geom, at height pos_z + data * size_z.
-    pub fn write_window(&self, data: &mut mj::Data, geom: usize, w: Window) {
+    pub fn write_window(&self, data: &mut mj::Data, window: &WindowBody, w: Window) {
         let Some(t) = &self.terrain else { return };
         let model: &mut MjModel = unsafe { data.model_mut() };
         let n = self.window;
@@ -121,12 +133,30 @@ impl Ground {
                 }
             }
         }
-        unsafe {
-            let m = model.ffi_mut();
-            *m.geom_sameframe.add(geom) = 0;
-        }
         let p = [t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h, self.zmin];
-        mj::geom_pos_mut(model)[3 * geom..3 * geom + 3].copy_from_slice(&p);
-        mj::geom_xpos_mut(data)[3 * geom..3 * geom + 3].copy_from_slice(&p);
+        mj::body_pos_mut(model)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
+        mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
+        mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
+        mj::geom_xpos_mut(data)[3 * window.geom..3 * window.geom + 3].copy_from_slice(&p);
+    }
+}
+
+/// Where a robot's heightfield window lives in its model: the mocap body, its mocap index and
+/// the heightfield geom.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WindowBody {
+    pub body: usize,
+    pub mocap: usize,
+    pub geom: usize,
+}
+
+impl WindowBody {
+    /// The window of a compiled model, or None for a model on the plane.
+    pub fn find(m: &MjModel) -> Option<Self> {
+        let body = mj::name2id(m, mj::OBJ_BODY, TERRAIN_BODY).ok()?;
+        let geom = mj::name2id(m, mj::OBJ_GEOM, "terrain").ok()?;
+        let mocap = mj::ModelView(m.ffi()).body_mocapid()[body];
+        assert!(mocap >= 0, "the terrain window body must be a mocap body");
+        Some(Self { body, mocap: mocap as usize, geom })
     }
 }

@@ -57,6 +57,7 @@ macro_rules! model_arr {
 impl<'a> ModelView<'a> {
     model_arr!(body_mass, f64, |m: &ffi::mjModel| m.nbody);
     model_arr!(body_parentid, i32, |m: &ffi::mjModel| m.nbody);
+    model_arr!(body_mocapid, i32, |m: &ffi::mjModel| m.nbody);
     model_arr!(geom_bodyid, i32, |m: &ffi::mjModel| m.ngeom);
     model_arr!(geom_friction, f64, |m: &ffi::mjModel| m.ngeom * 3);
     model_arr!(geom_size, f64, |m: &ffi::mjModel| m.ngeom * 3);
@@ -79,7 +80,26 @@ pub fn geom_pos_mut(m: &mut MjModel) -> &mut [f64] {
     unsafe { std::slice::from_raw_parts_mut(m.geom_pos, (m.ngeom * 3) as usize) }
 }
 
-/// World positions of all geoms in a data (for moving world-body geoms between resets).
+pub fn body_pos_mut(m: &mut MjModel) -> &mut [f64] {
+    let m = unsafe { m.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(m.body_pos, (m.nbody * 3) as usize) }
+}
+
+/// Positions of the mocap bodies (3 per mocap body).
+pub fn mocap_pos_mut(d: &mut Data) -> &mut [f64] {
+    let n = d.model().ffi().nmocap as usize;
+    let dd = unsafe { d.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(dd.mocap_pos, 3 * n) }
+}
+
+/// World positions of all bodies in a data.
+pub fn xpos_mut(d: &mut Data) -> &mut [f64] {
+    let n = d.model().ffi().nbody as usize;
+    let dd = unsafe { d.ffi_mut() };
+    unsafe { std::slice::from_raw_parts_mut(dd.xpos, 3 * n) }
+}
+
+/// World positions of all geoms in a data (so rays see a moved window at once).
 pub fn geom_xpos_mut(d: &mut Data) -> &mut [f64] {
     let n = d.model().ffi().ngeom as usize;
     let dd = unsafe { d.ffi_mut() };
@@ -92,13 +112,13 @@ pub fn hfield_data_mut(m: &mut MjModel) -> &mut [f32] {
     unsafe { std::slice::from_raw_parts_mut(m.hfield_data, m.nhfielddata as usize) }
 }
 
-/// Distance along a ray from `pnt` in direction `vec` to the first world (static) geom, or -1.
-pub fn ray_to_world(d: &Data, pnt: [f64; 3], vec: [f64; 3]) -> f64 {
+/// Distance along a ray from `pnt` in direction `vec` to the ground (geoms of group
+/// `ground_group` only), or -1.
+pub fn ray_to_ground(d: &Data, pnt: [f64; 3], vec: [f64; 3], ground_group: usize) -> f64 {
     let mut geomid = -1;
-    let group: [u8; 6] = [1, 1, 1, 1, 1, 1];
-    unsafe {
-        ffi::mj_ray(d.model().ffi(), d.ffi(), &pnt, &vec, group.as_ptr(), true, 1, &mut geomid, std::ptr::null_mut())
-    }
+    let mut group = [0u8; 6];
+    group[ground_group] = 1;
+    unsafe { ffi::mj_ray(d.model().ffi(), d.ffi(), &pnt, &vec, group.as_ptr(), true, -1, &mut geomid, std::ptr::null_mut()) }
 }
 
 pub fn body_mass_mut(m: &mut MjModel) -> &mut [f64] {

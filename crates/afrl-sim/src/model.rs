@@ -210,7 +210,7 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
     format!(
         r#"<mujoco model="afrl_g1_12dof">
   <compiler angle="radian"/>
-  <option timestep="{ts}"/>
+  <option timestep="{ts}"><flag nativeccd="disable"/></option>
   <size memory="256K"/>
   <asset>
     {assets}

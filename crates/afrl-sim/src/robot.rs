@@ -2,7 +2,7 @@
 //! policy steps (commands, previous action, gait clock, air time, episode sums, RNG).
 
 use crate::config::{CurriculumMode, EnvConfig, TerminationRule};
-use crate::ground::{Ground, Window};
+use crate::ground::{Ground, Window, WindowBody};
 use crate::math::{self, Quat};
 use crate::mj::{self, Data};
 use crate::model::{DEFAULT_POSE, NUM_DOF};
@@ -30,17 +30,19 @@ pub struct Layout {
     pub feet: [usize; 2],
     pub termination_bodies: Vec<usize>,
     pub penalized_bodies: Vec<usize>,
+    /// Body of each geom, with the ground's bodies (world, terrain window) written as 0.
     pub geom_body: Vec<usize>,
     pub nbody: usize,
     pub soft_limits: [[f64; 2]; NUM_DOF],
-    /// The heightfield geom, when the ground is a terrain.
-    pub terrain_geom: Option<usize>,
+    /// The heightfield window, when the ground is a terrain.
+    pub terrain_window: Option<WindowBody>,
 }
 
 impl Layout {
     pub fn new(m: &MjModel, soft_fraction: f64) -> Result<Self, mj::MjError> {
         use crate::model::*;
         let mv = mj::ModelView(m.ffi());
+        let window = WindowBody::find(m);
         let mut qadr = [0; NUM_DOF];
         let mut vadr = [0; NUM_DOF];
         let mut soft_limits = [[0.0; 2]; NUM_DOF];
@@ -64,10 +66,10 @@ impl Layout {
             feet: [body(FOOT_BODIES[0])?, body(FOOT_BODIES[1])?],
             termination_bodies: TERMINATION_BODIES.iter().map(|n| body(n)).collect::<Result<_, _>>()?,
             penalized_bodies: penalized,
-            geom_body: mv.geom_bodyid().iter().map(|&b| b as usize).collect(),
+            geom_body: mv.geom_bodyid().iter().map(|&b| if Some(b as usize) == window.map(|w| w.body) { 0 } else { b as usize }).collect(),
             nbody: mv.body_mass().len(),
             soft_limits,
-            terrain_geom: mj::name2id(m, mj::OBJ_GEOM, "terrain").ok(),
+            terrain_window: window,
         })
     }
 }
@@ -259,6 +261,10 @@ impl Robot {
         r
     }
 
+    pub fn window(&self) -> Window {
+        self.window
+    }
+
     /// Everything needed to continue this robot exactly (see `VecEnv::save_state`).
     pub fn snapshot(&self) -> RobotSnapshot {
         let m = self.data.model().ffi();
@@ -304,7 +310,7 @@ impl Robot {
         self.data.swap_model(Box::new(pristine.clone()));
         mj::reset(&mut self.data);
         apply_randomization(&mut self.data, layout, cfg.contact_friction(s.friction), nominal_pelvis_mass + s.added_mass);
-        if let Some(g) = layout.terrain_geom {
+        if let Some(g) = &layout.terrain_window {
             ground.write_window(&mut self.data, g, s.window);
         }
         mj::reset(&mut self.data);
@@ -372,7 +378,7 @@ impl Robot {
                 [x, y, ground]
             }
         };
-        if let Some(g) = layout.terrain_geom {
+        if let Some(g) = &layout.terrain_window {
             self.window = ctx.ground.window_for(self.origin[0], self.origin[1]);
             ctx.ground.write_window(&mut self.data, g, self.window);
         }
@@ -629,7 +635,7 @@ impl Robot {
             let base = self.base_state();
             self.write_obs(ctx, &base, obs, critic_obs);
         } else {
-            if let Some(g) = layout.terrain_geom {
+            if let Some(g) = &layout.terrain_window {
                 if ctx.ground.needs_recentre(self.window, base.pos[0], base.pos[1], 3.0) {
                     self.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
                     ctx.ground.write_window(&mut self.data, g, self.window);
