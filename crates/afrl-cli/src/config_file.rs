@@ -14,11 +14,13 @@ pub struct ConfigFile {
     pub method: MethodConfig,
 }
 
-/// The AF-RL method's parts (paper section 3): `[method.supervisor]` so far.
+/// The AF-RL method's parts (paper section 3): `[method.supervisor]` and
+/// `[method.terrain_controller]`.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct MethodConfig {
     pub supervisor: afrl_method::SupervisorConfig,
+    pub terrain_controller: afrl_method::TerrainControllerConfig,
 }
 
 /// The run itself: how many robots, how long, where to write.
@@ -98,6 +100,7 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
     cfg.ppo.validate().with_context(where_)?;
     cfg.train.validate().with_context(where_)?;
     cfg.method.supervisor.validate().with_context(where_)?;
+    cfg.method.terrain_controller.validate().with_context(where_)?;
     Ok(cfg)
 }
 

@@ -9,11 +9,18 @@ pub struct G1Task {
     pub supervisor: Option<afrl_method::StabilitySupervisor>,
     /// Whether the supervisor's multipliers apply (from `start_iteration` on).
     pub supervise: bool,
+    /// The fuzzy terrain controller, when `[method.terrain_controller] enabled = true`. It keeps
+    /// no state of its own: the scales it sets live in the env (and its snapshots).
+    pub terrain_controller: Option<afrl_method::TerrainController>,
 }
 
 impl G1Task {
-    pub fn new(env: VecEnv, supervisor: Option<afrl_method::StabilitySupervisor>) -> Self {
-        Self { env, supervisor, supervise: true }
+    pub fn new(mut env: VecEnv, supervisor: Option<afrl_method::StabilitySupervisor>, mut terrain_controller: Option<afrl_method::TerrainController>) -> Self {
+        if let Some(tc) = terrain_controller.as_mut() {
+            // The first step already uses the coefficients of each robot's spawn tile.
+            tc.update(&mut env).expect("terrain controller scales fit the env");
+        }
+        Self { env, supervisor, supervise: true, terrain_controller }
     }
 }
 
@@ -47,6 +54,10 @@ impl afrl_ppo::VecEnv for G1Task {
             // Multiplier counts and values were checked when the supervisor was built.
             sup.update(&mut self.env, self.supervise).expect("supervisor multipliers fit the env");
         }
+        if let Some(tc) = self.terrain_controller.as_mut() {
+            // Finite coefficients for every robot, checked by the controller.
+            tc.update(&mut self.env).expect("terrain controller scales fit the env");
+        }
         let mut extras = Vec::new();
         let eps = self.env.finished_episodes();
         if !eps.is_empty() {
@@ -69,6 +80,12 @@ impl afrl_ppo::VecEnv for G1Task {
             let (s, m) = sup.means();
             extras.push(("Method/stability_index".into(), s as f32));
             extras.push(("Method/penalty_multiplier".into(), m as f32));
+        }
+        if let Some(tc) = &self.terrain_controller {
+            for (name, (mean, sd)) in afrl_fuzzy::controllers::TERRAIN_OUTPUTS.iter().zip(tc.stats()) {
+                extras.push((format!("Method/terrain_{name}_mean"), mean as f32));
+                extras.push((format!("Method/terrain_{name}_std"), sd as f32));
+            }
         }
         afrl_ppo::StepResult {
             obs: self.env.obs().to_vec(),

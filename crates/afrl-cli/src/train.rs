@@ -118,7 +118,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let t = &cfg.train;
     let env = afrl_sim::VecEnv::new(cfg.env.clone(), t.num_robots, t.seed)?;
     let supervisor = if cfg.method.supervisor.enabled { Some(afrl_method::StabilitySupervisor::new(cfg.method.supervisor.clone(), &env)?) } else { None };
-    let mut task = G1Task::new(env, supervisor);
+    let terrain_controller = if cfg.method.terrain_controller.enabled { Some(afrl_method::TerrainController::new(cfg.method.terrain_controller.clone(), &env)?) } else { None };
+    let mut task = G1Task::new(env, supervisor, terrain_controller);
     let mut learner = Learner::for_env(cfg.ppo.clone(), &task)?;
     let (mut transitions_total, mut wall_before) = (0.0f64, 0.0f64);
     if let Some(ckpt) = &a.resume {

@@ -22,6 +22,10 @@ pub enum EnvError {
     MultiplierShape { expected: usize, got: usize },
     #[error("penalty multiplier of robot {robot} is {value}; it must be finite and >= 0")]
     MultiplierValue { robot: usize, value: f32 },
+    #[error("{got} per-robot reward scales given for {expected} robots")]
+    ScaleShape { expected: usize, got: usize },
+    #[error("reward scale of `{term}` for robot {robot} is {value}; it must be finite")]
+    ScaleValue { robot: usize, term: &'static str, value: f64 },
     #[error("could not start {0} worker threads: {1}")]
     Threads(usize, String),
     #[error("need at least one robot")]
@@ -229,6 +233,42 @@ impl VecEnv {
     }
     pub fn set_reward_scale(&mut self, t: RewardTerm, scale: f64) {
         self.task.scales[t.index()] = scale;
+    }
+
+    /// Per-robot scale of one reward term (the terrain controller's output for the tile each
+    /// robot is on). Takes effect from the next step; other terms keep the task's scales, and
+    /// a later `set_reward_scale` of this term no longer reaches these robots.
+    pub fn set_robot_reward_scales(&mut self, t: RewardTerm, scales: &[f64]) -> Result<(), EnvError> {
+        if scales.len() != self.robots.len() {
+            return Err(EnvError::ScaleShape { expected: self.robots.len(), got: scales.len() });
+        }
+        if let Some((robot, &value)) = scales.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(EnvError::ScaleValue { robot, term: t.name(), value });
+        }
+        for (r, &v) in self.robots.iter_mut().zip(scales) {
+            let own = r.own_scales.get_or_insert_with(|| Box::new(self.task.scales));
+            own[t.index()] = v;
+        }
+        Ok(())
+    }
+
+    /// The reward scale robot `robot` uses for term `t`.
+    pub fn robot_reward_scale(&self, robot: usize, t: RewardTerm) -> f64 {
+        self.robots[robot].own_scales.as_ref().map_or(self.task.scales[t.index()], |s| s[t.index()])
+    }
+
+    /// Terrain tile under (x, y): row and column of the grid, or None off the tiles (border,
+    /// plane).
+    pub fn tile_at(&self, x: f64, y: f64) -> Option<&afrl_terrain::Tile> {
+        let t = self.task.ground.terrain.as_ref()?;
+        // Tile (r, c) covers [r ts, (r + 1) ts) x [c ts, (c + 1) ts); the border lies outside.
+        let b = t.tile(0, 0).bounds;
+        let ts = b[2] - b[0];
+        let (r, c) = ((x / ts).floor(), (y / ts).floor());
+        if r < 0.0 || c < 0.0 || r as usize >= t.rows || c as usize >= t.cols {
+            return None;
+        }
+        Some(t.tile(r as usize, c as usize))
     }
 
     /// One policy step for every robot. `actions` is row-major, 12 per robot.

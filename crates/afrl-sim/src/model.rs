@@ -210,6 +210,11 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
     format!(
         r#"<mujoco model="afrl_g1_12dof">
   <compiler angle="radian"/>
+  <!-- nativeccd off: convex-heightfield contacts then use libccd's MPR. With MuJoCo's native
+       CCD, the 5 mm foot spheres get side-wall contacts from the neighbouring prism at every
+       5 cm cell boundary of a heightfield, horizontal and in opposing pairs, which trip a walker
+       within 3 m on a flat heightfield (issue 8). Only ground-heightfield pairs use CCD here;
+       plane contacts are analytic and unchanged. -->
   <option timestep="{ts}"><flag nativeccd="disable"/></option>
   <size memory="256K"/>
   <asset>

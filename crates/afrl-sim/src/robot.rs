@@ -173,6 +173,9 @@ pub struct RobotSnapshot {
     col: usize,
     window: Window,
     mujoco_state: Vec<f64>,
+    /// Per-robot reward scales (absent in snapshots written before they existed).
+    #[serde(default)]
+    own_scales: Option<Vec<f64>>,
 }
 
 /// Base state in the quantities the observation and rewards use.
@@ -217,6 +220,9 @@ pub struct Robot {
     pub level: usize,
     pub col: usize,
     window: Window,
+    /// This robot's own reward scales (e.g. the terrain controller's, from the tile it is on);
+    /// None: the task's scales.
+    pub own_scales: Option<Box<[f64; NUM_TERMS]>>,
 }
 
 impl Robot {
@@ -256,6 +262,7 @@ impl Robot {
             level,
             col,
             window: Window::default(),
+            own_scales: None,
         };
         r.reset(ctx);
         r
@@ -293,6 +300,7 @@ impl Robot {
             col: self.col,
             window: self.window,
             mujoco_state: state,
+            own_scales: self.own_scales.as_ref().map(|s| s.to_vec()),
         }
     }
 
@@ -336,6 +344,11 @@ impl Robot {
         self.level = s.level;
         self.col = s.col;
         self.window = s.window;
+        self.own_scales = match &s.own_scales {
+            None => None,
+            Some(v) if v.len() == NUM_TERMS => Some(Box::new(v.as_slice().try_into().expect("length checked"))),
+            Some(v) => return Err(format!("robot {}: snapshot has {} reward scales, this env {NUM_TERMS}", self.index, v.len())),
+        };
         Ok(())
     }
 
@@ -594,9 +607,10 @@ impl Robot {
             swing_height_target: r.feet_swing_height_target,
         });
         let mut total = 0.0;
+        let scales = self.own_scales.as_deref().unwrap_or(&ctx.scales);
         for k in 0..NUM_TERMS {
             let mult = if ctx.multiplied[k] { self.penalty_multiplier as f64 } else { 1.0 };
-            let v = ctx.scales[k] * policy_dt * raw[k] * mult;
+            let v = scales[k] * policy_dt * raw[k] * mult;
             self.episode_sums[k] += v;
             total += v;
         }
