@@ -80,6 +80,11 @@ impl afrl_ppo::VecEnv for G1Task {
             let (s, m) = sup.means();
             extras.push(("Method/stability_index".into(), s as f32));
             extras.push(("Method/penalty_multiplier".into(), m as f32));
+            let (v_mean, _) = sup.vibration_means();
+            extras.push(("Method/vibration".into(), v_mean as f32));
+            for (name, q) in [("p10", 0.1), ("p50", 0.5), ("p90", 0.9)] {
+                extras.push((format!("Method/penalty_multiplier_{name}"), sup.multiplier_percentile(q) as f32));
+            }
         }
         if let Some(tc) = &self.terrain_controller {
             for (name, (mean, sd)) in afrl_fuzzy::controllers::TERRAIN_OUTPUTS.iter().zip(tc.stats()) {

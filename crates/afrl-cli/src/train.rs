@@ -173,6 +173,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
     while learner.iteration < total {
         set_linear_curriculum(&mut task, &cfg, learner.iteration);
         task.supervise = learner.iteration >= cfg.method.supervisor.start_iteration;
+        if let Some(sup) = task.supervisor.as_mut() {
+            // The rollout's exploration noise, so the stability index can discount it.
+            let std = learner.std();
+            sup.set_action_std(std.iter().map(|&v| v as f64).sum::<f64>() / std.len() as f64);
+        }
         let s = learner.iterate(&mut task)?;
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();

@@ -3,6 +3,10 @@
 /// Section 3.4 / Table 2: velocity error and stability index to a penalty multiplier.
 pub const STABILITY_SUPERVISOR_FLL: &str = include_str!("../controllers/stability_supervisor.fll");
 
+/// The same supervisor with Rule 1 read as the paper's sections 6.1 and 7 describe it: a stable
+/// robot with a large tracking error gets relaxed penalties.
+pub const STABILITY_SUPERVISOR_RELAX_STAGNANT_FLL: &str = include_str!("../controllers/stability_supervisor_relax_stagnant.fll");
+
 /// Section 5.3 / Tables 6–8: terrain level to five reward coefficients.
 pub const TERRAIN_CONTROLLER_FLL: &str = include_str!("../controllers/terrain_controller.fll");
 

@@ -11,5 +11,5 @@
 pub mod supervisor;
 pub mod terrain;
 
-pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError};
+pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError, SupervisorVariant};
 pub use terrain::{TerrainController, TerrainControllerConfig, TerrainControllerError};

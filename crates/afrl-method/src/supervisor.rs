@@ -21,13 +21,45 @@ pub struct SupervisorConfig {
     /// Training iteration from which the multipliers are applied (before it they stay 1 while the
     /// inputs are still tracked), e.g. after the exploration noise has come down.
     pub start_iteration: u64,
+    /// Vibration that PPO's exploration noise itself causes, per unit of action-noise variance
+    /// ((rad/s²)² per std²): the stability index reads only the vibration beyond
+    /// this × std², so exploration is not mistaken for shaking. 0: no discount (the raw
+    /// measure). Calibrated on the flat walker (docs/method.md).
+    pub noise_vibration_per_std2: f64,
+    /// Which reading of the paper's Rule 1 the built-in engine uses (ignored with `fll`).
+    pub variant: SupervisorVariant,
+}
+
+/// The two readings of Table 2's Rule 1 (see docs/method.md and the paper notes).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SupervisorVariant {
+    /// Table 2 as printed: a large tracking error gives Large penalties whatever the stability.
+    #[default]
+    Table2,
+    /// Sections 6.1 and 7: a stable robot with a large tracking error (stagnant) gets relaxed
+    /// penalties (Small); Rule 5's lock still gives Large to an unstable one.
+    RelaxStagnant,
 }
 
 impl Default for SupervisorConfig {
     fn default() -> Self {
-        Self { enabled: false, fll: String::new(), velocity_error_scale: 1.0, stability_time_constant_s: 0.25, vibration_ref: 2.0e4, start_iteration: 0 }
+        Self {
+            enabled: false,
+            fll: String::new(),
+            velocity_error_scale: 1.0,
+            stability_time_constant_s: 0.25,
+            vibration_ref: 2.0e4,
+            start_iteration: 0,
+            noise_vibration_per_std2: NOISE_VIBRATION_PER_STD2,
+            variant: SupervisorVariant::Table2,
+        }
     }
 }
+
+/// Calibrated on the flat walker with Gaussian action noise (test
+/// `exploration_noise_is_discounted_but_a_shaking_robot_still_locks`, docs/method.md).
+pub const NOISE_VIBRATION_PER_STD2: f64 = 1.5e5;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
@@ -52,7 +84,12 @@ impl SupervisorConfig {
         };
         check("velocity_error_scale", self.velocity_error_scale)?;
         check("stability_time_constant_s", self.stability_time_constant_s)?;
-        check("vibration_ref", self.vibration_ref)
+        check("vibration_ref", self.vibration_ref)?;
+        let k = self.noise_vibration_per_std2;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(SupervisorError::Config { key: "noise_vibration_per_std2", value: k.to_string(), reason: "must be a finite number >= 0" });
+        }
+        Ok(())
     }
 }
 
@@ -66,13 +103,18 @@ pub struct StabilitySupervisor {
     vibration: Vec<f64>,
     multipliers: Vec<f32>,
     policy_dt: f64,
+    /// Current std of PPO's action noise (set by the trainer before each iteration).
+    action_std: f64,
 }
 
 impl StabilitySupervisor {
     pub fn new(cfg: SupervisorConfig, env: &VecEnv) -> Result<Self, SupervisorError> {
         cfg.validate()?;
         let text = if cfg.fll.is_empty() {
-            afrl_fuzzy::controllers::STABILITY_SUPERVISOR_FLL.to_string()
+            match cfg.variant {
+                SupervisorVariant::Table2 => afrl_fuzzy::controllers::STABILITY_SUPERVISOR_FLL.to_string(),
+                SupervisorVariant::RelaxStagnant => afrl_fuzzy::controllers::STABILITY_SUPERVISOR_RELAX_STAGNANT_FLL.to_string(),
+            }
         } else {
             std::fs::read_to_string(&cfg.fll).map_err(|e| SupervisorError::Fll { path: cfg.fll.clone(), reason: e.to_string() })?
         };
@@ -90,6 +132,7 @@ impl StabilitySupervisor {
             vibration: vec![0.0; n],
             multipliers: vec![1.0; n],
             policy_dt: env.config().sim.policy_dt(),
+            action_std: 0.0,
             cfg,
         })
     }
@@ -105,9 +148,30 @@ impl StabilitySupervisor {
         ((c - along) / self.cfg.velocity_error_scale).clamp(-1.0, 1.0)
     }
 
-    /// Stability index in [0, 1] (1 = smooth) of robot `i` from its averaged vibration.
+    /// The std of the policy's action noise during the coming rollout (mean over actions).
+    pub fn set_action_std(&mut self, std: f64) {
+        self.action_std = if std.is_finite() { std.max(0.0) } else { 0.0 };
+    }
+
+    /// Stability index in [0, 1] (1 = smooth) of robot `i`: its averaged vibration beyond what
+    /// the current exploration noise explains.
     pub fn stability_index(&self, i: usize) -> f64 {
-        (-self.vibration[i] / self.cfg.vibration_ref).exp()
+        let noise = self.cfg.noise_vibration_per_std2 * self.action_std * self.action_std;
+        (-(self.vibration[i] - noise).max(0.0) / self.cfg.vibration_ref).exp()
+    }
+
+    /// The q-quantile (0..1) of the robots' current multipliers (nearest rank).
+    pub fn multiplier_percentile(&self, q: f64) -> f64 {
+        let mut m: Vec<f32> = self.multipliers.clone();
+        m.sort_by(|a, b| a.total_cmp(b));
+        let k = ((q.clamp(0.0, 1.0) * (m.len() as f64 - 1.0)).round() as usize).min(m.len().saturating_sub(1));
+        m.get(k).map_or(f64::NAN, |&v| v as f64)
+    }
+
+    /// Mean and largest raw vibration measure over the robots ((rad/s²)²).
+    pub fn vibration_means(&self) -> (f64, f64) {
+        let n = self.vibration.len().max(1) as f64;
+        (self.vibration.iter().sum::<f64>() / n, self.vibration.iter().cloned().fold(0.0, f64::max))
     }
 
     pub fn multipliers(&self) -> &[f32] {

@@ -90,3 +90,105 @@ fn bad_config_is_named() {
     let e = StabilitySupervisor::new(SupervisorConfig { fll: "/nonexistent.fll".into(), ..Default::default() }, &env).err().unwrap().to_string();
     assert!(e.contains("/nonexistent.fll"), "{e}");
 }
+
+/// Standard normal samples from a fixed-seed generator (xorshift + Box–Muller), so the
+/// calibration is reproducible without an RNG dependency.
+struct Gauss(u64);
+impl Gauss {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f32 {
+        let (u, v) = (self.uniform(), self.uniform());
+        ((-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()) as f32
+    }
+}
+
+/// The walker with PPO-style Gaussian exploration noise of std `sigma` on every action; the
+/// supervisor is told the noise level. Returns the mean raw vibration measure over the second
+/// half, the mean stability index and the mean multiplier.
+fn explore(sigma: f32, tell_std: bool) -> (f64, f64, f64) {
+    let robots = 4;
+    let mut env = VecEnv::new(nominal(), robots, 0).unwrap();
+    env.set_fixed_command(Some([0.4, 0.0, 0.0]));
+    let mut sup = StabilitySupervisor::new(SupervisorConfig { enabled: true, ..Default::default() }, &env).unwrap();
+    if tell_std {
+        sup.set_action_std(sigma as f64);
+    }
+    let mut pol = afrl_policy::BatchPolicy::new(walker(), robots);
+    let mut a = vec![0.0f32; robots * NUM_ACTIONS];
+    let mut g = Gauss(0x9e3779b97f4a7c15);
+    let (mut v, mut s, mut m, mut n) = (0.0, 0.0, 0.0, 0);
+    for k in 0..300 {
+        pol.act(env.obs(), &mut a).unwrap();
+        a.iter_mut().for_each(|x| *x += sigma * g.next());
+        env.step(&a).unwrap();
+        pol.reset(env.dones());
+        sup.update(&mut env, true).unwrap();
+        if k >= 150 {
+            v += sup.vibration_means().0;
+            let (si, mi) = sup.means();
+            s += si;
+            m += mi;
+            n += 1;
+        }
+    }
+    (v / n as f64, s / n as f64, m / n as f64)
+}
+
+#[test]
+fn exploration_noise_is_discounted_but_a_shaking_robot_still_locks() {
+    // Calibration of the noise share of the vibration measure (printed for docs/method.md):
+    // v(sigma) = v0 + k sigma^2 with k = noise_vibration_per_std2.
+    let mut rows = Vec::new();
+    for sigma in [0.0f32, 0.2, 0.4, 0.8] {
+        let (v, s_raw, m_raw) = explore(sigma, false);
+        let (_, s_disc, m_disc) = explore(sigma, true);
+        println!("sigma {sigma}: vibration {v:.0}, raw index {s_raw:.3} (multiplier {m_raw:.2}), discounted index {s_disc:.3} (multiplier {m_disc:.2})");
+        rows.push((sigma, v, s_raw, s_disc));
+    }
+    let v0 = rows[0].1;
+    for &(sigma, v, _, _) in &rows[1..] {
+        println!("sigma {sigma}: (v - v0) / sigma^2 = {:.0}", (v - v0) / (sigma * sigma) as f64);
+    }
+    // Noise alone makes the raw index read "shaking" ...
+    assert!(rows[2].2 < 0.5, "raw index at sigma 0.4: {}", rows[2].2);
+    // ... the discounted one keeps the walker High-stability at the noise levels PPO trains with
+    // (up to the default initial std, 0.8).
+    for &(sigma, _, _, s_disc) in &rows {
+        assert!(s_disc > 0.7, "discounted index at sigma {sigma}: {s_disc}");
+    }
+    // The 25 Hz shake is not explained by the noise level, so Rule 5's lock still fires even
+    // when the supervisor is told sigma = 0.4 (more than the shake's share).
+    let (s_shake, m_shake, _, _) = run_told(2, 200, 1.5, [0.4, 0.0, 0.0], 0.4);
+    println!("shaking at 25 Hz, told sigma 0.4: index {s_shake:.3} multiplier {m_shake:.2}");
+    assert!(s_shake < 0.3 && (m_shake - 3.6499934652725914).abs() < 0.05, "shaking: {s_shake} {m_shake}");
+}
+
+fn run_told(robots: usize, steps: usize, noise: f32, cmd: [f64; 3], told: f64) -> (f64, f64, StabilitySupervisor, VecEnv) {
+    let mut env = VecEnv::new(nominal(), robots, 0).unwrap();
+    env.set_fixed_command(Some(cmd));
+    let mut sup = StabilitySupervisor::new(SupervisorConfig { enabled: true, ..Default::default() }, &env).unwrap();
+    sup.set_action_std(told);
+    let mut pol = afrl_policy::BatchPolicy::new(walker(), robots);
+    let mut a = vec![0.0f32; robots * NUM_ACTIONS];
+    let (mut s_sum, mut m_sum, mut n) = (0.0, 0.0, 0);
+    for k in 0..steps {
+        pol.act(env.obs(), &mut a).unwrap();
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        a.iter_mut().for_each(|x| *x += sign * noise);
+        env.step(&a).unwrap();
+        pol.reset(env.dones());
+        sup.update(&mut env, true).unwrap();
+        if k >= steps / 2 {
+            let (s, m) = sup.means();
+            s_sum += s;
+            m_sum += m;
+            n += 1;
+        }
+    }
+    (s_sum / n as f64, m_sum / n as f64, sup, env)
+}
