@@ -11,6 +11,7 @@ mod fuzzy_cmd;
 mod g1_task;
 mod play;
 mod raster;
+mod pipeline;
 mod terrain_cmd;
 mod train;
 
@@ -25,6 +26,9 @@ struct Cli {
 enum Command {
     /// Train a policy with PPO (writes runs/NAME/).
     Train(train::TrainArgs),
+    /// Train the phases of a pipeline file one after another (writes runs/NAME/PHASE/); run it
+    /// again to resume after a kill.
+    Pipeline(pipeline::PipelineArgs),
     /// Run a policy on the nominal robot and report survival, distance and tracking.
     Play(play::PlayArgs),
     /// Redraw a run's curve_*.png from its scalars.jsonl.
@@ -60,6 +64,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Train(a) => train::run(a),
+        Command::Pipeline(a) => pipeline::run(a),
         Command::Play(a) => play::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),

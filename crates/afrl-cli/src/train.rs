@@ -8,29 +8,46 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
-#[derive(Args)]
+#[derive(Args, Clone, Default)]
 pub struct TrainArgs {
     /// Config file (TOML with [train], [env], [ppo] tables); default: the built-in G1 flat task.
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Override one config value, e.g. --set train.iterations=300 --set env.rewards.scales.alive=0.2
     #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
+    pub sets: Vec<String>,
     /// Name of the run directory under train.runs_dir (default: the current Unix time).
     #[arg(long)]
-    run_name: Option<String>,
+    pub run_name: Option<String>,
     /// Continue the run this checkpoint belongs to (optimizer, RNG and environment restored).
     #[arg(long, conflicts_with = "init_from")]
-    resume: Option<PathBuf>,
-    /// Start a new run from this checkpoint's (or exported actor's) weights.
+    pub resume: Option<PathBuf>,
+    /// Start a new run from this checkpoint's weights, or from an exported actor's (rsl_rl
+    /// layout: the critic and noise std start fresh; a blind actor may initialize one that also
+    /// sees the height scan).
     #[arg(long)]
-    init_from: Option<PathBuf>,
+    pub init_from: Option<PathBuf>,
     /// No progress bar (one line per iteration instead).
     #[arg(long)]
-    quiet: bool,
+    pub quiet: bool,
+}
+
+/// Set by Ctrl-C. One flag and one handler per process, so that runs started one after another
+/// in a process (the phases of `afrl pipeline`) all see it.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn install_ctrlc() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // A second Ctrl-C while the checkpoint is written kills the process the default way.
+        let _ = ctrlc::set_handler(|| {
+            if STOP.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    });
 }
 
 /// A run's directory layout.
@@ -144,16 +161,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
     }
     let mut log = afrl_runlog::RunLog::open(&run.root)?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second Ctrl-C while the checkpoint is written kills the process the default way.
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        });
-    }
+    install_ctrlc();
+    let stop = &STOP;
     let start_it = learner.iteration;
     let total = t.iterations;
     if start_it >= total {

@@ -99,13 +99,29 @@ fn config_errors_name_the_key() {
     let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--cmd", "0.5,zero,0"]);
     assert_ne!(code, 0);
     assert!(err.contains("zero"), "{err}");
-    // The shipped config files parse and validate (every table), and build their env.
+    // The shipped config files parse and validate (every table), and build their env; the
+    // pipeline files (configs/pipelines/) name existing, valid phase configs.
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    for f in std::fs::read_dir(root).unwrap() {
-        let f = f.unwrap().path();
-        let (code, _, err) = afrl(&["bench", "env", "--config", f.to_str().unwrap(), "--robots", "1", "--steps", "1"]);
-        assert_eq!(code, 0, "{}: {err}", f.display());
+    let mut dirs = vec![root];
+    let mut checked = 0;
+    while let Some(d) = dirs.pop() {
+        for f in std::fs::read_dir(d).unwrap() {
+            let f = f.unwrap().path();
+            if f.is_dir() {
+                dirs.push(f);
+                continue;
+            }
+            let pipeline = f.parent().unwrap().ends_with("pipelines");
+            let (code, _, err) = if pipeline {
+                afrl(&["pipeline", "--check", "--pipeline", f.to_str().unwrap(), "--run-name", "check"])
+            } else {
+                afrl(&["bench", "env", "--config", f.to_str().unwrap(), "--robots", "1", "--steps", "1"])
+            };
+            assert_eq!(code, 0, "{}: {err}", f.display());
+            checked += 1;
+        }
     }
+    assert!(checked >= 15, "{checked} config files");
 }
 
 #[test]

@@ -262,3 +262,91 @@ fn the_supervisor_waits_for_its_start_iteration() {
     assert_eq!(&m[..2], &[1.0, 1.0], "{m:?}");
     assert!(m[2] != 1.0 && m[3] != 1.0, "{m:?}");
 }
+
+/// A two-phase pipeline in `dir`: phase 1 fresh on a flat tile with the terrain controller,
+/// phase 2 from phase 1 on low stairs with both controllers.
+fn two_phase_pipeline(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir.join("cfg")).unwrap();
+    std::fs::write(dir.join("cfg/p1.toml"), "[env.terrain]\nspec = \"flat\"\n[method.terrain_controller]\nenabled = true\n").unwrap();
+    std::fs::write(
+        dir.join("cfg/p2.toml"),
+        "[env.terrain]\nspec = \"stairs:0.12\"\n[method.terrain_controller]\nenabled = true\n[method.supervisor]\nenabled = true\n",
+    )
+    .unwrap();
+    let p = dir.join("pipe.toml");
+    std::fs::write(&p, "[[phase]]\nname = \"phase1\"\nconfig = \"cfg/p1.toml\"\niterations = 4\n\n[[phase]]\nname = \"phase2\"\nconfig = \"cfg/p2.toml\"\niterations = 4\n").unwrap();
+    p
+}
+
+fn pipeline_args(pipe: &Path, runs: &Path) -> Vec<String> {
+    let mut args: Vec<String> = vec!["pipeline".into(), "--quiet".into(), "--pipeline".into(), pipe.display().to_string(), "--run-name".into(), "af".into()];
+    for s in tiny(runs, 4) {
+        if !s.starts_with("train.iterations") {
+            args.push("--set".into());
+            args.push(s);
+        }
+    }
+    args
+}
+
+#[test]
+fn a_pipeline_runs_its_phases_and_resumes_after_a_kill_exactly() {
+    // Straight through.
+    let straight = runs_dir("pipe-straight");
+    let pipe = two_phase_pipeline(&straight);
+    let args = pipeline_args(&pipe, &straight);
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = afrl(&refs);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("phase phase2: starting from") && err.contains("phase1/checkpoints/model_4.safetensors"), "{err}");
+    for ph in ["phase1", "phase2"] {
+        let run = straight.join("af").join(ph);
+        assert!(run.join("checkpoints/model_4.safetensors").is_file(), "{ph}");
+        assert!(run.join("config.toml").is_file() && run.join("curve_losses.png").is_file(), "{ph} keeps its own config and curves");
+    }
+    // Phase 2 logs the terrain controller's coefficients and the supervisor's multipliers.
+    let p2 = numbers(&straight.join("af/phase2"));
+    assert!(p2[0].contains_key("Method/terrain_orientation_mean") && p2[0].contains_key("Method/penalty_multiplier_p90"), "{:?}", p2[0].keys());
+    // Run again: nothing left to do.
+    let (code, _, err) = afrl(&refs);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("phase phase1: done") && err.contains("phase phase2: done"), "{err}");
+
+    // Killed in phase 1 after its first checkpoint, then run again: same numbers.
+    let killed = runs_dir("pipe-killed");
+    let pipe = two_phase_pipeline(&killed);
+    let args = pipeline_args(&pipe, &killed);
+    let ck = killed.join("af/phase1/checkpoints/model_2.safetensors");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_afrl")).args(&args).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while !ck.is_file() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.join("af/phase2").exists(), "killed during phase 1");
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = afrl(&refs);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("phase phase1: resuming from"), "{err}");
+    for ph in ["phase1", "phase2"] {
+        assert_eq!(numbers(&killed.join("af").join(ph)), numbers(&straight.join("af").join(ph)), "{ph} after the kill");
+    }
+    let _ = std::fs::remove_dir_all(&straight);
+    let _ = std::fs::remove_dir_all(&killed);
+}
+
+#[test]
+fn init_from_an_exported_actor_fine_tunes_with_a_fresh_critic() {
+    let runs = runs_dir("init-actor");
+    let walker = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/flat-walk/policy.safetensors");
+    // A height-scan actor starts from the blind walker: its first layer is widened.
+    let mut sets = tiny(&runs, 2);
+    sets.push("env.terrain.spec=\"flat\"".into());
+    sets.push("env.height_scan.actor=true".into());
+    let (code, _, err) = train(&sets, &["--run-name", "i", "--init-from", walker.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("fresh: memory_c.weight_ih_l0") && err.contains("std"), "{err}");
+    assert!(err.contains("memory.weight_ih_l0 widened from 47 to 234"), "{err}");
+    let _ = std::fs::remove_dir_all(&runs);
+}

@@ -9,6 +9,7 @@
 //! the mean squared joint acceleration, averaged over a short window.
 
 pub mod supervisor;
+pub mod phases;
 pub mod terrain;
 
 pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError, SupervisorVariant};
