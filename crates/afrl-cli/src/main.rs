@@ -36,6 +36,8 @@ enum Command {
         /// The run directory (runs/NAME).
         run: std::path::PathBuf,
     },
+    /// One scalar of several runs in one chart (e.g. the ablation's returns), 25-iteration means.
+    Compare(curves::CompareArgs),
     /// Write a checkpoint's actor in another stack's format.
     Export(export::ExportArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
@@ -69,6 +71,7 @@ fn main() {
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
+        Command::Compare(a) => curves::compare(a),
         Command::Fuzzy(c) => fuzzy_cmd::run(c),
         Command::Bench(BenchCommand::Env(a)) => bench_env::run(a),
         Command::Bench(BenchCommand::Fuzzy(a)) => bench_fuzzy::run(a),

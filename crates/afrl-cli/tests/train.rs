@@ -307,6 +307,15 @@ fn a_pipeline_runs_its_phases_and_resumes_after_a_kill_exactly() {
     // Phase 2 logs the terrain controller's coefficients and the supervisor's multipliers.
     let p2 = numbers(&straight.join("af/phase2"));
     assert!(p2[0].contains_key("Method/terrain_orientation_mean") && p2[0].contains_key("Method/penalty_multiplier_p90"), "{:?}", p2[0].keys());
+    // The two phases in one chart; a scalar a run lacks is a named error.
+    let (a, b) = (straight.join("af/phase1"), straight.join("af/phase2"));
+    let png = straight.join("cmp.png");
+    let (code, _, err) = afrl(&["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--scalar", "Loss/value_function", "--out", png.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let (code, _, err) = afrl(&["compare", a.to_str().unwrap(), "--scalar", "No/such", "--out", png.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no scalar `No/such`"), "{err}");
     // Run again: nothing left to do.
     let (code, _, err) = afrl(&refs);
     assert_eq!(code, 0, "{err}");
