@@ -169,7 +169,10 @@ pub fn run(a: TrainArgs) -> Result<()> {
         println!("run {} is already at iteration {start_it} of {total}", run.root.display());
         return Ok(());
     }
-    let bar = if a.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
+    // A bar only on a terminal: piped or redirected (`afrl train > train.log`), a run prints a
+    // line per iteration, as rsl_rl does, instead of nothing.
+    let lines = a.quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = if lines { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} it  {msg}  ETA {eta}")
             .unwrap()
@@ -197,7 +200,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
             s.mean_episode_return.map_or("-".into(), |r| format!("{r:.2}")),
             s.mean_episode_length.map_or("-".into(), |l| format!("{l:.0}"))
         );
-        if a.quiet {
+        if lines {
             println!("it {} {msg}", s.iteration);
         }
         bar.set_message(msg);

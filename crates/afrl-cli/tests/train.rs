@@ -359,3 +359,19 @@ fn init_from_an_exported_actor_fine_tunes_with_a_fresh_critic() {
     assert!(err.contains("memory.weight_ih_l0 widened from 47 to 234"), "{err}");
     let _ = std::fs::remove_dir_all(&runs);
 }
+
+#[test]
+fn a_piped_run_prints_a_line_per_iteration() {
+    let runs = runs_dir("piped");
+    let mut args: Vec<String> = vec!["train".into(), "--run-name".into(), "p".into()];
+    for s in tiny(&runs, 2) {
+        args.push("--set".into());
+        args.push(s);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    // No --quiet, but stdout and stderr are pipes here.
+    let (code, out, err) = afrl(&refs);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.lines().any(|l| l.starts_with("it 1 ")) && out.lines().any(|l| l.starts_with("it 2 ")), "{out}");
+    let _ = std::fs::remove_dir_all(&runs);
+}
