@@ -22,27 +22,7 @@ fn nominal() -> EnvConfig {
 /// shaking its joints at 25 Hz). Returns mean stability index and mean multiplier over the last
 /// half, and the mean vibration measure.
 fn run(robots: usize, steps: usize, noise: f32, cmd: [f64; 3]) -> (f64, f64, StabilitySupervisor, VecEnv) {
-    let mut env = VecEnv::new(nominal(), robots, 0).unwrap();
-    env.set_fixed_command(Some(cmd));
-    let mut sup = StabilitySupervisor::new(SupervisorConfig { enabled: true, ..Default::default() }, &env).unwrap();
-    let mut pol = afrl_policy::BatchPolicy::new(walker(), robots);
-    let mut a = vec![0.0f32; robots * NUM_ACTIONS];
-    let (mut s_sum, mut m_sum, mut n) = (0.0, 0.0, 0);
-    for k in 0..steps {
-        pol.act(env.obs(), &mut a).unwrap();
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        a.iter_mut().for_each(|x| *x += sign * noise);
-        env.step(&a).unwrap();
-        pol.reset(env.dones());
-        sup.update(&mut env, true).unwrap();
-        if k >= steps / 2 {
-            let (s, m) = sup.means();
-            s_sum += s;
-            m_sum += m;
-            n += 1;
-        }
-    }
-    (s_sum / n as f64, m_sum / n as f64, sup, env)
+    run_told(robots, steps, noise, cmd, 0.0)
 }
 
 #[test]
@@ -168,6 +148,7 @@ fn exploration_noise_is_discounted_but_a_shaking_robot_still_locks() {
     assert!(s_shake < 0.3 && (m_shake - 3.6499934652725914).abs() < 0.05, "shaking: {s_shake} {m_shake}");
 }
 
+/// As `run`, with the supervisor told that the exploration noise has std `told`.
 fn run_told(robots: usize, steps: usize, noise: f32, cmd: [f64; 3], told: f64) -> (f64, f64, StabilitySupervisor, VecEnv) {
     let mut env = VecEnv::new(nominal(), robots, 0).unwrap();
     env.set_fixed_command(Some(cmd));
