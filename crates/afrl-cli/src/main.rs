@@ -11,6 +11,7 @@ mod fuzzy_cmd;
 mod g1_task;
 mod play;
 mod raster;
+mod eval;
 mod pipeline;
 mod terrain_cmd;
 mod train;
@@ -31,6 +32,8 @@ enum Command {
     Pipeline(pipeline::PipelineArgs),
     /// Run a policy on the nominal robot and report survival, distance and tracking.
     Play(play::PlayArgs),
+    /// The paper's success rate over seeded trials, with a traversal rate and tracking error.
+    Eval(eval::EvalArgs),
     /// Redraw a run's curve_*.png from its scalars.jsonl.
     Curves {
         /// The run directory (runs/NAME).
@@ -68,6 +71,7 @@ fn main() {
         Command::Train(a) => train::run(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Play(a) => play::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),

@@ -76,9 +76,22 @@ pub struct PlayReport {
     /// Stairs only: mean_dz_m over the step height (negative going down).
     pub mean_steps_climbed: Option<f64>,
     pub fault_resets: u64,
+    /// Each robot's own outcome (for `afrl eval`), not printed by `play`.
+    #[serde(skip)]
+    pub per_robot: Vec<RobotOutcome>,
 }
 
-fn parse_cmd(s: &str) -> Result<[f64; 3]> {
+/// One robot's evaluation: whether it fell or reached the edge, how far it went.
+#[derive(Clone, Debug)]
+pub struct RobotOutcome {
+    pub fell: bool,
+    pub edge_reached: bool,
+    /// Distance covered in the plane (m).
+    pub distance_m: f64,
+    pub dz_m: f64,
+}
+
+pub fn parse_cmd(s: &str) -> Result<[f64; 3]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>().with_context(|| format!("--cmd: `{p}` is not a number")))
@@ -89,47 +102,69 @@ fn parse_cmd(s: &str) -> Result<[f64; 3]> {
     Ok([v[0], v[1], v[2]])
 }
 
-pub fn run(a: PlayArgs) -> Result<()> {
-    let cmd = parse_cmd(&a.cmd)?;
-    if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        bail!("--seconds must be > 0, got {}", a.seconds);
+/// What an evaluation keeps of the training config.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Conditions {
+    pub randomize: bool,
+    pub noise: bool,
+    pub reset_noise: bool,
+}
+
+/// The env config and actor of an evaluation run (`play`, `eval`): the nominal robot unless
+/// `conditions` keep parts of the training config, one episode per robot, the terrain sized to
+/// the walk, and a policy whose input size matches the env.
+#[allow(clippy::too_many_arguments)]
+pub fn prepare(
+    config: Option<&std::path::Path>,
+    policy: &std::path::Path,
+    conditions: Conditions,
+    terrain: Option<&str>,
+    cmd: [f64; 3],
+    seconds: f64,
+    robots: usize,
+    sim_dt: Option<f64>,
+    decimation: Option<usize>,
+    threads: usize,
+) -> Result<(afrl_sim::EnvConfig, afrl_policy::Actor)> {
+    if !(seconds.is_finite() && seconds > 0.0) {
+        bail!("--seconds must be > 0, got {seconds}");
     }
-    if a.robots == 0 {
+    if robots == 0 {
         bail!("--robots must be at least 1");
     }
-    let base = crate::config_file::env_config(a.config.as_deref())?;
+    let base = crate::config_file::env_config(config)?;
     let mut cfg = base.clone().for_evaluation();
-    if a.randomize {
+    if conditions.randomize {
         cfg.domain_rand = base.domain_rand.clone();
     }
-    if a.noise {
+    if conditions.noise {
         cfg.noise = base.noise.clone();
     }
-    if !a.reset_noise {
+    if !conditions.reset_noise {
         cfg.init.joint_scale = [1.0, 1.0];
         cfg.init.base_velocity = 0.0;
     }
-    if let Some(dt) = a.sim_dt {
+    if let Some(dt) = sim_dt {
         cfg.sim.dt = dt;
     }
-    if let Some(d) = a.decimation {
+    if let Some(d) = decimation {
         cfg.sim.decimation = d;
     }
-    cfg.threads = a.threads;
-    if let Some(t) = &a.terrain {
-        cfg.terrain.spec = t.clone();
+    cfg.threads = threads;
+    if let Some(t) = terrain {
+        cfg.terrain.spec = t.to_string();
     }
-    fit_walk_on_terrain(&mut cfg, cmd, a.seconds)?;
+    fit_walk_on_terrain(&mut cfg, cmd, seconds)?;
     // No time-out inside the run: one episode per robot.
-    cfg.episode_length_s = cfg.episode_length_s.max(a.seconds + 1.0);
+    cfg.episode_length_s = cfg.episode_length_s.max(seconds + 1.0);
     cfg.validate()?;
-    let actor = afrl_policy::Actor::load(&a.policy)?;
+    let actor = afrl_policy::Actor::load(policy)?;
     let scan = if cfg.height_scan.actor { cfg.height_scan.num_points() } else { 0 };
     let want_obs = afrl_sim::NUM_OBS + scan;
     if actor.num_obs() != want_obs || actor.num_actions() != afrl_sim::NUM_ACTIONS {
         bail!(
             "policy {} maps {} observations to {} actions; this env gives {} observations ({} proprioceptive + {} height-scan points, see [env.height_scan] actor) and takes {} actions",
-            a.policy.display(),
+            policy.display(),
             actor.num_obs(),
             actor.num_actions(),
             want_obs,
@@ -138,6 +173,13 @@ pub fn run(a: PlayArgs) -> Result<()> {
             afrl_sim::NUM_ACTIONS
         );
     }
+    Ok((cfg, actor))
+}
+
+pub fn run(a: PlayArgs) -> Result<()> {
+    let cmd = parse_cmd(&a.cmd)?;
+    let conditions = Conditions { randomize: a.randomize, noise: a.noise, reset_noise: a.reset_noise };
+    let (cfg, actor) = prepare(a.config.as_deref(), &a.policy, conditions, a.terrain.as_deref(), cmd, a.seconds, a.robots, a.sim_dt, a.decimation, a.threads)?;
     let report = evaluate(cfg, actor, a.robots, a.seconds, cmd, a.seed)?;
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -227,6 +269,14 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
         _ => None,
     };
     let dx: Vec<f64> = (0..robots).map(|i| last_pos[i][0] - start[i][0]).collect();
+    let per_robot = (0..robots)
+        .map(|i| RobotOutcome {
+            fell: !alive[i] && !edge[i],
+            edge_reached: edge[i],
+            distance_m: (last_pos[i][0] - start[i][0]).hypot(last_pos[i][1] - start[i][1]),
+            dz_m: dz[i],
+        })
+        .collect();
     let vx: Vec<f64> = (0..robots).map(|i| if alive_steps[i] > 0 { dx[i] / (alive_steps[i] as f64 * policy_dt) } else { 0.0 }).collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(PlayReport {
@@ -247,5 +297,6 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
         mean_steps_climbed: step.map(|h| mean(&dz) / h),
         mean_dz_m: mean(&dz),
         terrain,
+        per_robot,
     })
 }

@@ -222,3 +222,36 @@ fn play_fits_the_walk_on_a_single_tile_and_reports_the_edge_of_a_grid() {
     let dx = v["mean_dx_m"].as_f64().unwrap();
     assert!(dx > 6.0 && dx < 7.5, "stopped at the edge: {out}");
 }
+
+#[test]
+fn eval_reports_success_and_traversal_over_seeded_trials() {
+    let w = walker();
+    let p = w.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["eval", "--policy", p, "--robots", "3", "--trials", "2", "--seconds", "6", "--json"];
+        args.extend_from_slice(extra);
+        let (code, out, err) = afrl(&args);
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let v = run(&[]);
+    assert_eq!(v["success_rate_mean"], 1.0, "{v}");
+    assert_eq!(v["traversal_rate_mean"], 1.0, "the walker covers half of 3 m in 6 s: {v}");
+    assert_eq!(v["per_trial"].as_array().unwrap().len(), 2);
+    assert_eq!(run(&[]), v, "the same seed gives the same numbers");
+    let other = run(&["--seed", "5"]);
+    assert_ne!(other["per_trial"][0]["mean_vx_mps"], v["per_trial"][0]["mean_vx_mps"], "trials differ by seed");
+    // Commanded 2 m/s, the walker stays upright more often than it covers half of 12 m
+    // (measured: success 0.83, traversal 0.17, vx 0.78 m/s): lagging is not a traversal.
+    let fast = run(&["--cmd", "2.0,0,0"]);
+    assert!(fast["traversal_rate_mean"].as_f64().unwrap() < fast["success_rate_mean"].as_f64().unwrap(), "{fast}");
+    // A policy that cannot balance fails both.
+    let z = zero_policy("eval");
+    let (code, out, err) = afrl(&["eval", "--policy", z.to_str().unwrap(), "--robots", "2", "--trials", "1", "--seconds", "4", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let zv: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(zv["success_rate_mean"], 0.0, "{zv}");
+    let (code, _, err) = afrl(&["eval", "--policy", p, "--trials", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--trials"), "{err}");
+}
