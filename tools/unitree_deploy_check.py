@@ -6,8 +6,12 @@ gait phase, PD law, action scale, default pose) are the public stack's.
 
 Not part of the test suite: it needs `pip install mujoco==3.17.0 numpy` and ../shared.
 Usage: python3 tools/unitree_deploy_check.py --policy runs/NAME/policy.safetensors [--seconds 20]
-Prints one JSON line: survival (pelvis above 0.3 m and |roll|,|pitch| < 0.5 rad throughout),
-dx and mean vx for the command vx = 0.5.
+Prints one JSON line: survival (pelvis above 0.3 m over the ground under it and |roll|,|pitch|
+< 0.5 rad throughout), dx and mean vx for the command vx = 0.5.
+
+`--stairs H` adds a staircase of box geoms (vertical risers, unlike a MuJoCo heightfield's 5 cm
+ramps) in front of the robot: `--steps` steps of rise H and tread 0.31 m starting 0.5 m ahead,
+then a 3 m top platform, 4 m wide; the output then has the height gained and steps climbed.
 """
 import argparse, json, re, struct, sys
 from pathlib import Path
@@ -64,13 +68,35 @@ class Actor:
         return y
 
 
-def unitree_model(xml_path, dt):
+TREAD, STAIRS_X0 = 0.31, 0.5
+
+
+def stairs_geoms(rise, steps):
+    """Stacked boxes: step i (1-based) is a solid block from the floor to i * rise, running from
+    its riser to the end of the top platform."""
+    x_end = STAIRS_X0 + steps * TREAD + 3.0
+    out = []
+    for i in range(1, steps + 1):
+        x0 = STAIRS_X0 + (i - 1) * TREAD
+        hx, hz = (x_end - x0) / 2, i * rise / 2
+        out.append(f'<geom name="step{i}" type="box" size="{hx} 2 {hz}" pos="{x0 + hx} 0 {hz}"/>')
+    return "".join(out)
+
+
+def ground_height(x, rise, steps):
+    if rise <= 0 or x < STAIRS_X0:
+        return 0.0
+    return min(int((x - STAIRS_X0) // TREAD) + 1, steps) * rise
+
+
+def unitree_model(xml_path, dt, rise=0.0, steps=0):
     xml = Path(xml_path).read_text()
     # The description's meshes are not shipped: drop mesh assets and mesh geoms, keep the
     # primitive geoms (the four foot spheres per foot) and add a floor.
     xml = re.sub(r"<mesh [^>]*/>", "", xml)
     xml = re.sub(r"<geom [^>]*mesh=\"[^\"]*\"[^>]*/>", "", xml)
-    xml = xml.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="0 0 0.05"/>', 1)
+    extra = stairs_geoms(rise, steps) if rise > 0 else ""
+    xml = xml.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="0 0 0.05"/>' + extra, 1)
     xml = xml.replace("<compiler ", f'<option timestep="{dt}"/><compiler ', 1)
     return mujoco.MjModel.from_xml_string(xml)
 
@@ -88,8 +114,10 @@ def main():
     ap.add_argument("--dt", type=float, default=0.002)
     ap.add_argument("--decimation", type=int, default=10)
     ap.add_argument("--vx", type=float, default=0.5)
+    ap.add_argument("--stairs", type=float, default=0.0, help="rise of a box staircase ahead (m); 0: flat floor")
+    ap.add_argument("--steps", type=int, default=10)
     a = ap.parse_args()
-    m = unitree_model(a.xml, a.dt)
+    m = unitree_model(a.xml, a.dt, a.stairs, a.steps)
     d = mujoco.MjData(m)
     d.qpos[2] = 0.8
     d.qpos[7:] = Q0
@@ -119,12 +147,16 @@ def main():
         w, x, y, z = d.qpos[3:7]
         roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
         pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
-        if d.qpos[2] < 0.3 or abs(roll) > 0.5 or abs(pitch) > 0.5:
+        if d.qpos[2] - ground_height(d.qpos[0], a.stairs, a.steps) < 0.3 or abs(roll) > 0.5 or abs(pitch) > 0.5:
             alive = False
             break
         t_alive = (k + 1) * a.dt
     dx = d.qpos[0] - x0
-    print(json.dumps({"survived": alive, "seconds_upright": t_alive, "dx_m": dx, "mean_vx_mps": dx / max(t_alive, 1e-9), "dt": a.dt, "decimation": a.decimation}))
+    out = {"survived": alive, "seconds_upright": t_alive, "dx_m": dx, "mean_vx_mps": dx / max(t_alive, 1e-9), "dt": a.dt, "decimation": a.decimation}
+    if a.stairs > 0:
+        dz = ground_height(d.qpos[0], a.stairs, a.steps)
+        out.update({"stairs_rise_m": a.stairs, "height_gained_m": dz, "steps_climbed": round(dz / a.stairs)})
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":
