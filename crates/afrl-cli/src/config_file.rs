@@ -40,11 +40,37 @@ pub struct TrainConfig {
     pub runs_dir: String,
     /// Checkpoints to keep besides the latest (0 = keep all).
     pub keep_checkpoints: usize,
+    /// Evaluation during training.
+    pub eval: EvalConfig,
+}
+
+/// `[train.eval]`: every `interval` iterations a held-out set of nominal robots runs the
+/// evaluation criterion with the deterministic policy on each terrain; logged as
+/// `Eval/<terrain>/*` next to the iteration's wall time and transitions.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    /// Iterations between evaluations (0: off).
+    pub interval: u64,
+    pub robots: usize,
+    pub seconds: f64,
+    /// vx, vy, wz (m/s, m/s, rad/s).
+    pub command: [f64; 3],
+    /// Terrain specs to evaluate on (e.g. "plane", "stairs:0.15").
+    pub terrains: Vec<String>,
+    /// Seed of the evaluation robots' reset noise (the same every time, so evaluations compare).
+    pub seed: u64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self { interval: 0, robots: 20, seconds: 20.0, command: [0.5, 0.0, 0.0], terrains: vec!["plane".into()], seed: 12345 }
+    }
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { num_robots: 1024, iterations: 1500, seed: 1, save_interval: 50, runs_dir: "runs".into(), keep_checkpoints: 0 }
+        Self { num_robots: 1024, iterations: 1500, seed: 1, save_interval: 50, runs_dir: "runs".into(), keep_checkpoints: 0, eval: EvalConfig::default() }
     }
 }
 
@@ -55,6 +81,24 @@ impl TrainConfig {
         }
         if self.save_interval == 0 {
             anyhow::bail!("invalid config value `train.save_interval` = 0: must be >= 1");
+        }
+        let e = &self.eval;
+        if e.interval > 0 {
+            if e.robots == 0 {
+                anyhow::bail!("invalid config value `train.eval.robots` = 0: must be >= 1");
+            }
+            if !(e.seconds.is_finite() && e.seconds > 0.0) {
+                anyhow::bail!("invalid config value `train.eval.seconds` = {}: must be > 0", e.seconds);
+            }
+            if !e.command.iter().all(|c| c.is_finite()) {
+                anyhow::bail!("invalid config value `train.eval.command` = {:?}: must be finite", e.command);
+            }
+            if e.terrains.is_empty() {
+                anyhow::bail!("invalid config value `train.eval.terrains` = []: name at least one terrain");
+            }
+            for t in &e.terrains {
+                t.parse::<afrl_terrain::TerrainSpec>().map_err(|err| anyhow::anyhow!("invalid config value `train.eval.terrains` entry `{t}`: {err}"))?;
+            }
         }
         Ok(())
     }

@@ -133,6 +133,24 @@ pub fn prepare(
         bail!("--robots must be at least 1");
     }
     let base = crate::config_file::env_config(config)?;
+    let cfg = evaluation_config(&base, conditions, terrain, cmd, seconds, sim_dt, decimation, threads)?;
+    let actor = afrl_policy::Actor::load(policy)?;
+    check_actor(&cfg, &actor, &policy.display().to_string())?;
+    Ok((cfg, actor))
+}
+
+/// The env config of an evaluation derived from a training env config.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluation_config(
+    base: &afrl_sim::EnvConfig,
+    conditions: Conditions,
+    terrain: Option<&str>,
+    cmd: [f64; 3],
+    seconds: f64,
+    sim_dt: Option<f64>,
+    decimation: Option<usize>,
+    threads: usize,
+) -> Result<afrl_sim::EnvConfig> {
     let mut cfg = base.clone().for_evaluation();
     if conditions.randomize {
         cfg.domain_rand = base.domain_rand.clone();
@@ -158,13 +176,17 @@ pub fn prepare(
     // No time-out inside the run: one episode per robot.
     cfg.episode_length_s = cfg.episode_length_s.max(seconds + 1.0);
     cfg.validate()?;
-    let actor = afrl_policy::Actor::load(policy)?;
+    Ok(cfg)
+}
+
+/// The actor must map this env's observations to its actions.
+pub fn check_actor(cfg: &afrl_sim::EnvConfig, actor: &afrl_policy::Actor, origin: &str) -> Result<()> {
     let scan = if cfg.height_scan.actor { cfg.height_scan.num_points() } else { 0 };
     let want_obs = afrl_sim::NUM_OBS + scan;
     if actor.num_obs() != want_obs || actor.num_actions() != afrl_sim::NUM_ACTIONS {
         bail!(
             "policy {} maps {} observations to {} actions; this env gives {} observations ({} proprioceptive + {} height-scan points, see [env.height_scan] actor) and takes {} actions",
-            policy.display(),
+            origin,
             actor.num_obs(),
             actor.num_actions(),
             want_obs,
@@ -173,7 +195,7 @@ pub fn prepare(
             afrl_sim::NUM_ACTIONS
         );
     }
-    Ok((cfg, actor))
+    Ok(())
 }
 
 pub fn run(a: PlayArgs) -> Result<()> {

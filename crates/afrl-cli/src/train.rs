@@ -193,7 +193,12 @@ pub fn run(a: TrainArgs) -> Result<()> {
         let s = learner.iterate(&mut task)?;
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();
-        log.log(s.iteration, &scalars(&s, transitions_total, wall))?;
+        let mut row = scalars(&s, transitions_total, wall);
+        let ev = &cfg.train.eval;
+        if ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total) {
+            row.extend(evaluate_now(&learner, &cfg)?);
+        }
+        log.log(s.iteration, &row)?;
         let msg = format!(
             "{:.0} trans/s  reward {}  ep len {}",
             s.transitions_per_second,
@@ -228,6 +233,34 @@ pub fn run(a: TrainArgs) -> Result<()> {
     });
     println!("{summary}");
     Ok(())
+}
+
+/// `[train.eval]`: the current deterministic policy on held-out nominal robots, per terrain.
+/// Its own wall time is logged as `Eval/seconds` (and is not part of `Train/wall_time_s`'s
+/// iteration it follows, which was taken before).
+fn evaluate_now(learner: &Learner, cfg: &ConfigFile) -> Result<Vec<(String, f64)>> {
+    let t0 = Instant::now();
+    let ev = &cfg.train.eval;
+    let actor = afrl_policy::Actor::from_bytes(&learner.actor_safetensors()?, "the training policy")?;
+    let mut out = Vec::new();
+    for spec in &ev.terrains {
+        let conditions = crate::play::Conditions { randomize: false, noise: false, reset_noise: true };
+        let mut env_cfg = crate::play::evaluation_config(&cfg.env, conditions, Some(spec), ev.command, ev.seconds, None, None, cfg.env.threads)?;
+        // Evaluation terrains are single tiles or the grid; the game curriculum's start rows
+        // stay as configured.
+        env_cfg.terrain.curriculum = cfg.env.terrain.curriculum;
+        let r = crate::play::evaluate(env_cfg, actor.clone(), ev.robots, ev.seconds, ev.command, ev.seed)?;
+        let k = |name: &str| format!("Eval/{spec}/{name}");
+        out.push((k("survival_rate"), r.survival_rate));
+        out.push((k("mean_vx_mps"), r.mean_vx_mps));
+        out.push((k("tracking_error_mps"), r.tracking_error_mps));
+        out.push((k("mean_dz_m"), r.mean_dz_m));
+        if let Some(steps) = r.mean_steps_climbed {
+            out.push((k("mean_steps_climbed"), steps));
+        }
+    }
+    out.push(("Eval/seconds".into(), t0.elapsed().as_secs_f64()));
+    Ok(out)
 }
 
 /// The paper's linear-curriculum baseline: the terrain row every robot gets at its next reset

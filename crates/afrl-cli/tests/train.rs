@@ -375,3 +375,24 @@ fn a_piped_run_prints_a_line_per_iteration() {
     assert!(out.lines().any(|l| l.starts_with("it 1 ")) && out.lines().any(|l| l.starts_with("it 2 ")), "{out}");
     let _ = std::fs::remove_dir_all(&runs);
 }
+
+#[test]
+fn evaluation_during_training_logs_eval_scalars() {
+    let runs = runs_dir("eval");
+    let mut sets = tiny(&runs, 3);
+    sets.extend(["train.eval.interval=2".to_string(), "train.eval.robots=2".into(), "train.eval.seconds=1.0".into(), r#"train.eval.terrains=["plane", "stairs:0.05"]"#.into()]);
+    let (code, _, err) = train(&sets, &["--run-name", "e"]);
+    assert_eq!(code, 0, "{err}");
+    let rows = numbers(&runs.join("e"));
+    // Evaluated at iteration 2 and at the end (3), not at 1.
+    assert!(!rows[0].contains_key("Eval/plane/survival_rate"));
+    for r in &rows[1..] {
+        for k in ["Eval/plane/survival_rate", "Eval/plane/mean_vx_mps", "Eval/stairs:0.05/mean_steps_climbed", "Eval/seconds"] {
+            assert!(r.contains_key(k), "{k} missing in {:?}", r.keys());
+        }
+    }
+    let bad = train(&[tiny(&runs, 1), vec!["train.eval.interval=1".into(), r#"train.eval.terrains=["stairs:x"]"#.into()]].concat(), &["--run-name", "bad"]);
+    assert_ne!(bad.0, 0);
+    assert!(bad.2.contains("train.eval.terrains"), "{}", bad.2);
+    let _ = std::fs::remove_dir_all(&runs);
+}

@@ -245,6 +245,11 @@ impl Learner {
 
     /// The actor alone with rsl_rl / unitree_rl_gym tensor names (`memory.*`, `actor.*`, `std`).
     pub fn export_actor(&self, path: &Path) -> Result<(), PpoError> {
+        write_atomic(path, &self.actor_safetensors()?)
+    }
+
+    /// `export_actor`'s file contents.
+    pub fn actor_safetensors(&self) -> Result<Vec<u8>, PpoError> {
         let mut t = Tensors { list: Vec::new() };
         let mut idx = self.spec.actor_param_indices();
         idx.push(self.spec.std);
@@ -255,7 +260,7 @@ impl Learner {
         meta.insert("num_obs".into(), self.spec.dims.num_obs.to_string());
         meta.insert("num_actions".into(), self.spec.dims.num_actions.to_string());
         meta.insert("activation".into(), "elu".into());
-        write_atomic(path, &t.serialize(meta)?)
+        t.serialize(meta)
     }
 }
 
