@@ -82,8 +82,8 @@ impl afrl_ppo::VecEnv for G1Task {
             extras.push(("Method/penalty_multiplier".into(), m as f32));
             let (v_mean, _) = sup.vibration_means();
             extras.push(("Method/vibration".into(), v_mean as f32));
-            for (name, q) in [("p10", 0.1), ("p50", 0.5), ("p90", 0.9)] {
-                extras.push((format!("Method/penalty_multiplier_{name}"), sup.multiplier_percentile(q) as f32));
+            for (name, v) in ["p10", "p50", "p90"].iter().zip(sup.multiplier_percentiles([0.1, 0.5, 0.9])) {
+                extras.push((format!("Method/penalty_multiplier_{name}"), v as f32));
             }
         }
         if let Some(tc) = &self.terrain_controller {

@@ -172,7 +172,7 @@ pub fn evaluation_config(
     if let Some(t) = terrain {
         cfg.terrain.spec = t.to_string();
     }
-    fit_walk_on_terrain(&mut cfg, cmd, seconds)?;
+    fit_walk_on_terrain(&mut cfg, cmd, seconds);
     // No time-out inside the run: one episode per robot.
     cfg.episode_length_s = cfg.episode_length_s.max(seconds + 1.0);
     cfg.validate()?;
@@ -231,7 +231,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
 /// Widens the flat border around a single evaluation tile so that a robot walking at the
 /// commanded speed for the whole run stays on the terrain (the border is flat at height 0, the
 /// edge height of stairs, slope and flat tiles). A grid keeps its layout; a robot that reaches its edge is reported in `edge_reached`.
-pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds: f64) -> Result<()> {
+pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds: f64) {
     if let Ok(afrl_terrain::TerrainSpec::Single(_)) = cfg.terrain.spec.parse::<afrl_terrain::TerrainSpec>() {
         // The walk, plus the env's 1 m edge margin, plus 1 m of slack; measured from the tile's
         // edge, which is the least any spawn point has in front of it.
@@ -239,7 +239,6 @@ pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds
         let g = &mut cfg.terrain.generator;
         g.border = g.border.max(walk);
     }
-    Ok(())
 }
 
 /// Runs every robot for `seconds` with a fixed command; a robot is out from its first fall.

@@ -60,7 +60,7 @@ impl RunDir {
         self.root.join("checkpoints")
     }
     pub fn checkpoint(&self, it: u64) -> PathBuf {
-        self.checkpoints().join(format!("model_{it}.safetensors"))
+        afrl_method::phases::checkpoint_path(&self.root, it)
     }
     pub fn policy(&self) -> PathBuf {
         self.root.join("policy.safetensors")
@@ -284,11 +284,7 @@ fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: &mut afrl_runlog::R
         eprintln!("warning: could not draw curves: {e:#}");
     }
     if keep > 0 {
-        let mut its: Vec<u64> = std::fs::read_dir(run.checkpoints())?
-            .flatten()
-            .filter_map(|e| e.file_name().to_str()?.strip_prefix("model_")?.strip_suffix(".safetensors")?.parse().ok())
-            .collect();
-        its.sort_unstable();
+        let its = afrl_method::phases::checkpoint_iterations(&run.root);
         let n = its.len();
         for old in its.into_iter().take(n.saturating_sub(keep + 1)) {
             let _ = std::fs::remove_file(run.checkpoint(old));

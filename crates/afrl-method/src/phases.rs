@@ -94,18 +94,25 @@ pub fn checkpoint_path(run: &Path, it: u64) -> PathBuf {
     run.join("checkpoints").join(format!("model_{it}.safetensors"))
 }
 
+/// Iterations of the checkpoints in a run directory, ascending (none if it has no
+/// checkpoints directory).
+pub fn checkpoint_iterations(run: &Path) -> Vec<u64> {
+    let mut its: Vec<u64> = std::fs::read_dir(run.join("checkpoints"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix("model_")?.strip_suffix(".safetensors")?.parse::<u64>().ok())
+        .collect();
+    its.sort_unstable();
+    its
+}
+
 /// Reads a phase's run directory.
 pub fn phase_state(run: &Path) -> PhaseState {
     if !run.join("config.toml").is_file() {
         return PhaseState::New;
     }
-    let latest = std::fs::read_dir(run.join("checkpoints"))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.strip_prefix("model_")?.strip_suffix(".safetensors")?.parse::<u64>().ok())
-        .max();
-    match latest {
+    match checkpoint_iterations(run).last().copied() {
         Some(it) => PhaseState::Started { latest: it, checkpoint: checkpoint_path(run, it) },
         None => PhaseState::Empty,
     }

@@ -160,12 +160,15 @@ impl StabilitySupervisor {
         (-(self.vibration[i] - noise).max(0.0) / self.cfg.vibration_ref).exp()
     }
 
-    /// The q-quantile (0..1) of the robots' current multipliers (nearest rank).
-    pub fn multiplier_percentile(&self, q: f64) -> f64 {
+    /// The q-quantiles (each in 0..1) of the robots' current multipliers (nearest rank), from
+    /// one sort.
+    pub fn multiplier_percentiles<const N: usize>(&self, qs: [f64; N]) -> [f64; N] {
         let mut m: Vec<f32> = self.multipliers.clone();
         m.sort_by(|a, b| a.total_cmp(b));
-        let k = ((q.clamp(0.0, 1.0) * (m.len() as f64 - 1.0)).round() as usize).min(m.len().saturating_sub(1));
-        m.get(k).map_or(f64::NAN, |&v| v as f64)
+        qs.map(|q| {
+            let k = ((q.clamp(0.0, 1.0) * (m.len() as f64 - 1.0)).round() as usize).min(m.len().saturating_sub(1));
+            m.get(k).map_or(f64::NAN, |&v| v as f64)
+        })
     }
 
     /// Mean and largest raw vibration measure over the robots ((rad/s²)²).

@@ -85,8 +85,9 @@ pub struct TerrainController {
     input: usize,
     /// (engine output index, reward term) for the five outputs, in TERRAIN_OUTPUTS order.
     outputs: Vec<(usize, RewardTerm)>,
-    step_heights: Vec<f64>,
     coefficients: Vec<[f64; 5]>,
+    /// One term's scales for all robots, reused every step.
+    column: Vec<f64>,
 }
 
 impl TerrainController {
@@ -109,7 +110,7 @@ impl TerrainController {
             outputs.push((o, term));
         }
         let n = env.num_robots();
-        Ok(Self { batch: engine.new_batch(n), engine, input, outputs, step_heights: vec![f64::NAN; n], coefficients: vec![[0.0; 5]; n], cfg })
+        Ok(Self { batch: engine.new_batch(n), engine, input, outputs, coefficients: vec![[0.0; 5]; n], column: vec![0.0; n], cfg })
     }
 
     pub fn config(&self) -> &TerrainControllerConfig {
@@ -129,25 +130,18 @@ impl TerrainController {
         let levels = self.cfg.levels();
         for i in 0..env.num_robots() {
             let h = self.step_height_under(env, i);
-            self.step_heights[i] = h;
             self.batch.input_mut(self.input)[i] = levels.level(h);
         }
         self.engine.process_batch(&mut self.batch);
-        let mut column = vec![0.0; env.num_robots()];
         for (k, &(o, term)) in self.outputs.iter().enumerate() {
-            for (i, (c, &v)) in column.iter_mut().zip(self.batch.output(o)).enumerate() {
+            for (i, (c, &v)) in self.column.iter_mut().zip(self.batch.output(o)).enumerate() {
                 // A NaN (no rule fired in a custom engine) keeps the config's scale.
                 *c = if v.is_finite() { v } else { env.reward_scale(term) };
                 self.coefficients[i][k] = *c;
             }
-            env.set_robot_reward_scales(term, &column)?;
+            env.set_robot_reward_scales(term, &self.column)?;
         }
         Ok(())
-    }
-
-    /// Per robot, the five coefficients last set (TERRAIN_OUTPUTS order).
-    pub fn coefficients(&self) -> &[[f64; 5]] {
-        &self.coefficients
     }
 
     /// Mean and standard deviation over the robots of each coefficient, for logging.

@@ -260,15 +260,7 @@ impl VecEnv {
     /// Terrain tile under (x, y): row and column of the grid, or None off the tiles (border,
     /// plane).
     pub fn tile_at(&self, x: f64, y: f64) -> Option<&afrl_terrain::Tile> {
-        let t = self.task.ground.terrain.as_ref()?;
-        // Tile (r, c) covers [r ts, (r + 1) ts) x [c ts, (c + 1) ts); the border lies outside.
-        let b = t.tile(0, 0).bounds;
-        let ts = b[2] - b[0];
-        let (r, c) = ((x / ts).floor(), (y / ts).floor());
-        if r < 0.0 || c < 0.0 || r as usize >= t.rows || c as usize >= t.cols {
-            return None;
-        }
-        Some(t.tile(r as usize, c as usize))
+        self.task.ground.terrain.as_ref()?.tile_at(x, y)
     }
 
     /// One policy step for every robot. `actions` is row-major, 12 per robot.
@@ -403,9 +395,7 @@ impl VecEnv {
 
     /// Centre (world x, y) of the heightfield window a robot carries; None on the plane.
     pub fn window_centre(&self, robot: usize) -> Option<[f64; 2]> {
-        let t = self.task.ground.terrain.as_ref()?;
-        let w = self.robots[robot].window();
-        Some([t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h])
+        self.task.ground.window_centre(self.robots[robot].window())
     }
 
     /// Spawn point of a robot's current episode (world; z is the ground height there).

@@ -102,10 +102,15 @@ impl Ground {
         }
     }
 
+    /// World (x, y) of a window's centre sample; None on the plane.
+    pub fn window_centre(&self, w: Window) -> Option<[f64; 2]> {
+        let t = self.terrain.as_ref()?;
+        Some([t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h])
+    }
+
     /// True when (x, y) is within `margin` m of the window's edge, so it must move.
     pub fn needs_recentre(&self, w: Window, x: f64, y: f64, margin: f64) -> bool {
-        let Some(t) = &self.terrain else { return false };
-        let (cx, cy) = (t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h);
+        let (Some(t), Some([cx, cy])) = (&self.terrain, self.window_centre(w)) else { return false };
         let half = (self.window - 1) as f64 * t.h / 2.0;
         (x - cx).abs() > half - margin || (y - cy).abs() > half - margin
     }
@@ -133,7 +138,8 @@ impl Ground {
                 }
             }
         }
-        let p = [t.x0 + w.ci as f64 * t.h, t.y0 + w.cj as f64 * t.h, self.zmin];
+        let [cx, cy] = self.window_centre(w).expect("a terrain has window centres");
+        let p = [cx, cy, self.zmin];
         mj::body_pos_mut(model)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
         mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
         mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);

@@ -75,11 +75,6 @@ pub fn geom_friction_mut(m: &mut MjModel) -> &mut [f64] {
     unsafe { std::slice::from_raw_parts_mut(m.geom_friction, (m.ngeom * 3) as usize) }
 }
 
-pub fn geom_pos_mut(m: &mut MjModel) -> &mut [f64] {
-    let m = unsafe { m.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(m.geom_pos, (m.ngeom * 3) as usize) }
-}
-
 pub fn body_pos_mut(m: &mut MjModel) -> &mut [f64] {
     let m = unsafe { m.ffi_mut() };
     unsafe { std::slice::from_raw_parts_mut(m.body_pos, (m.nbody * 3) as usize) }

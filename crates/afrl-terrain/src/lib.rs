@@ -245,6 +245,18 @@ impl Terrain {
         &self.tiles[row * self.cols + col]
     }
 
+    /// The tile under (x, y), or None on the border and outside the terrain. Tile (r, c) covers
+    /// [r ts, (r + 1) ts) x [c ts, (c + 1) ts).
+    pub fn tile_at(&self, x: f64, y: f64) -> Option<&Tile> {
+        let b = self.tile(0, 0).bounds;
+        let ts = b[2] - b[0];
+        let (r, c) = ((x / ts).floor(), (y / ts).floor());
+        if r < 0.0 || c < 0.0 || r as usize >= self.rows || c as usize >= self.cols {
+            return None;
+        }
+        Some(self.tile(r as usize, c as usize))
+    }
+
     pub fn min_max(&self) -> (f32, f32) {
         self.heights.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)))
     }
