@@ -6,6 +6,7 @@ mod bench_learner;
 mod bench_fuzzy;
 mod config_file;
 mod curves;
+mod deploy_policy;
 mod export;
 mod fuzzy_cmd;
 mod g1_task;
@@ -13,6 +14,7 @@ mod play;
 mod raster;
 mod eval;
 mod pipeline;
+mod sim2sim;
 mod terrain_cmd;
 mod train;
 
@@ -41,8 +43,10 @@ enum Command {
     },
     /// One scalar of several runs in one chart (e.g. the ablation's returns), 25-iteration means.
     Compare(curves::CompareArgs),
-    /// Write a checkpoint's actor in another stack's format.
+    /// Write a checkpoint's actor in another stack's format (rsl_rl safetensors, ONNX).
     Export(export::ExportArgs),
+    /// Run a policy in any G1 MJCF with Unitree's deploy loop, from their deploy YAML.
+    Sim2sim(sim2sim::Sim2SimArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
     Terrain(terrain_cmd::TerrainArgs),
     /// Fuzzy engines: evaluate FLL files, check them against FLD data, plot them.
@@ -51,6 +55,14 @@ enum Command {
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Write afrl's G1 12-DoF MJCF (on a floor plane), e.g. for `sim2sim --xml` or a viewer.
+    Model {
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Physics time step written into the model (s).
+        #[arg(long, default_value_t = 0.005)]
+        timestep: f64,
+    },
     /// Print the linked MuJoCo version.
     Version,
 }
@@ -65,6 +77,16 @@ enum BenchCommand {
     Learner(bench_learner::BenchLearnerArgs),
 }
 
+fn write_model(out: &std::path::Path, timestep: f64) -> anyhow::Result<()> {
+    if !(timestep > 0.0 && timestep.is_finite()) {
+        anyhow::bail!("--timestep must be > 0, got {timestep}");
+    }
+    let opts = afrl_sim::model::ModelOptions { timestep, ..Default::default() };
+    std::fs::write(out, afrl_sim::model::g1_mjcf(&opts)).map_err(|e| anyhow::anyhow!("writing {}: {e}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -74,6 +96,8 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),
+        Command::Sim2sim(a) => sim2sim::run(a),
+        Command::Model { out, timestep } => write_model(&out, timestep),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
         Command::Compare(a) => curves::compare(a),
         Command::Fuzzy(c) => fuzzy_cmd::run(c),

@@ -5,6 +5,8 @@
 //! Plain Rust, no learning framework: this is what `afrl play` and deployment use, and what the
 //! learner's own forward pass is tested against.
 
+pub mod onnx;
+
 use safetensors::{Dtype, SafeTensors};
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -9,6 +9,7 @@ pub mod math;
 pub mod mj;
 pub mod mjbatch;
 pub mod model;
+pub mod obs;
 pub mod rewards;
 pub mod robot;
 

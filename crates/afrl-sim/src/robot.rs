@@ -6,13 +6,13 @@ use crate::ground::{Ground, Window, WindowBody};
 use crate::math::{self, Quat};
 use crate::mj::{self, Data};
 use crate::model::{DEFAULT_POSE, NUM_DOF};
+use crate::obs::{self, ANG_VEL_SCALE, COMMAND_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE};
 use crate::rewards::{self, AirTime, RewardInputs, NUM_TERMS};
 use mujoco_rs::prelude::MjModel;
 use rand::Rng;
 use rand_pcg::Pcg64;
 
-pub const NUM_OBS: usize = 47;
-pub const NUM_CRITIC_OBS: usize = 50;
+pub use crate::obs::{NUM_CRITIC_OBS, NUM_OBS};
 pub const NUM_ACTIONS: usize = NUM_DOF;
 
 /// MuJoCo warnings that mean the state blew up.
@@ -684,43 +684,41 @@ impl Robot {
         let phase = self.phase(cfg)[0];
         let two_pi = 2.0 * std::f64::consts::PI;
         let mut clean = [0.0f64; NUM_OBS];
-        let ang_scale = 0.25;
-        let dof_vel_scale = 0.05;
         for k in 0..3 {
-            clean[k] = base.ang_vel[k] * ang_scale;
-            clean[3 + k] = base.gravity[k];
+            clean[obs::ANG_VEL.offset + k] = base.ang_vel[k] * ANG_VEL_SCALE;
+            clean[obs::GRAVITY.offset + k] = base.gravity[k];
+            clean[obs::COMMAND.offset + k] = self.command[k] * COMMAND_SCALE[k];
         }
-        clean[6] = self.command[0] * 2.0;
-        clean[7] = self.command[1] * 2.0;
-        clean[8] = self.command[2] * 0.25;
         for i in 0..NUM_DOF {
-            clean[9 + i] = dof_pos[i] - DEFAULT_POSE[i];
-            clean[21 + i] = dof_vel[i] * dof_vel_scale;
-            clean[33 + i] = self.actions[i] as f64;
+            clean[obs::DOF_POS.offset + i] = dof_pos[i] - DEFAULT_POSE[i];
+            clean[obs::DOF_VEL.offset + i] = dof_vel[i] * DOF_VEL_SCALE;
+            clean[obs::LAST_ACTION.offset + i] = self.actions[i] as f64;
         }
-        clean[45] = (two_pi * phase).sin();
-        clean[46] = (two_pi * phase).cos();
+        clean[obs::PHASE.offset] = (two_pi * phase).sin();
+        clean[obs::PHASE.offset + 1] = (two_pi * phase).cos();
 
         let clip = cfg.control.clip_observations;
-        critic_obs[0] = (base.lin_vel[0] * 2.0).clamp(-clip, clip) as f32;
-        critic_obs[1] = (base.lin_vel[1] * 2.0).clamp(-clip, clip) as f32;
-        critic_obs[2] = (base.lin_vel[2] * 2.0).clamp(-clip, clip) as f32;
+        for k in 0..3 {
+            critic_obs[obs::CRITIC_LIN_VEL.offset + k] = (base.lin_vel[k] * LIN_VEL_SCALE).clamp(-clip, clip) as f32;
+        }
         for k in 0..NUM_OBS {
-            critic_obs[3 + k] = clean[k].clamp(-clip, clip) as f32;
+            critic_obs[obs::CRITIC_LIN_VEL.len + k] = clean[k].clamp(-clip, clip) as f32;
         }
         let n = &cfg.noise;
         for k in 0..NUM_OBS {
+            let within = |g: obs::Segment| (g.offset..g.offset + g.len).contains(&k);
             let amp = if !n.enabled {
                 0.0
+            } else if within(obs::ANG_VEL) {
+                n.level * n.ang_vel * ANG_VEL_SCALE
+            } else if within(obs::GRAVITY) {
+                n.level * n.gravity
+            } else if within(obs::DOF_POS) {
+                n.level * n.dof_pos
+            } else if within(obs::DOF_VEL) {
+                n.level * n.dof_vel * DOF_VEL_SCALE
             } else {
-                n.level
-                    * match k {
-                        0..=2 => n.ang_vel * ang_scale,
-                        3..=5 => n.gravity,
-                        9..=20 => n.dof_pos,
-                        21..=32 => n.dof_vel * dof_vel_scale,
-                        _ => 0.0,
-                    }
+                0.0
             };
             let noisy = if amp > 0.0 { clean[k] + amp * (2.0 * self.rng.random::<f64>() - 1.0) } else { clean[k] };
             obs[k] = noisy.clamp(-clip, clip) as f32;

@@ -3,6 +3,7 @@
 //! one exact kind for evaluation. Knows nothing of MuJoCo or robots; `afrl-sim` turns a
 //! [`Terrain`] into a MuJoCo heightfield.
 
+pub mod boxes;
 pub mod spec;
 mod tiles;
 

@@ -1,0 +1,460 @@
+//! `afrl sim2sim`: a policy in a user's MJCF with Unitree's deploy loop, configured by a deploy
+//! YAML in the format of unitree_rl_gym's `deploy_mujoco` (xml and policy paths, dt,
+//! decimation, PD gains, default angles, scales, command). The loop is theirs step for step:
+//! PD torques on every physics step, a policy step after every `control_decimation` physics
+//! steps, the observation built from qpos[7:], qvel[6:], the base quaternion and angular
+//! velocity, and the gait phase of the physics time with Unitree's 0.8 s period. `--terrain`
+//! adds stairs of box geoms (vertical risers) in front of the robot.
+
+use crate::deploy_policy::DeployPolicy;
+use crate::play::{parse_cmd, PlayReport};
+use afrl_terrain::boxes::BoxTerrain;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mujoco_rs::prelude::MjModel;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct Sim2SimArgs {
+    /// Deploy YAML (Unitree's deploy_mujoco format).
+    #[arg(long)]
+    deploy_yaml: PathBuf,
+    /// Policy to run instead of the YAML's policy_path: afrl checkpoint, rsl_rl safetensors or .onnx.
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// MJCF to use instead of the YAML's xml_path (`afrl:g1`: afrl's own G1 model).
+    #[arg(long)]
+    xml: Option<PathBuf>,
+    /// Seconds to simulate (default: the YAML's simulation_duration).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Command vx,vy,wz (default: the YAML's cmd_init).
+    #[arg(long, allow_hyphen_values = true)]
+    cmd: Option<String>,
+    /// Terrain built from box geoms: plane, flat, stairs:H, straight-stairs:H, stairs-down:H.
+    #[arg(long, default_value = "plane")]
+    terrain: String,
+    /// Number of steps of a box staircase.
+    #[arg(long, default_value_t = 10)]
+    stair_steps: usize,
+    /// Tread of a box staircase (m); afrl's stairs tiles use 0.31.
+    #[arg(long, default_value_t = 0.31)]
+    tread: f64,
+    /// Drop mesh assets and mesh geoms (for descriptions shipped without their mesh files),
+    /// keeping the primitive collision geoms.
+    #[arg(long)]
+    strip_meshes: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The keys of Unitree's deploy YAML for the G1 (`deploy/deploy_mujoco/configs/g1.yaml`).
+#[derive(Debug, serde::Deserialize)]
+pub struct DeployConfig {
+    pub policy_path: String,
+    pub xml_path: String,
+    #[serde(default = "default_duration")]
+    pub simulation_duration: f64,
+    pub simulation_dt: f64,
+    pub control_decimation: usize,
+    pub kps: Vec<f64>,
+    pub kds: Vec<f64>,
+    pub default_angles: Vec<f64>,
+    pub ang_vel_scale: f64,
+    pub dof_pos_scale: f64,
+    pub dof_vel_scale: f64,
+    pub action_scale: f64,
+    pub cmd_scale: [f64; 3],
+    pub num_actions: usize,
+    pub num_obs: usize,
+    pub cmd_init: [f64; 3],
+    /// Keys this loop does not use; reported, not fatal (other robots' YAMLs carry more).
+    #[serde(flatten)]
+    pub other: BTreeMap<String, serde_yaml::Value>,
+}
+
+fn default_duration() -> f64 {
+    60.0
+}
+
+/// `xml_path` / `--xml` value naming afrl's own G1 MJCF (the one `afrl model` writes).
+pub const BUILTIN_G1: &str = "afrl:g1";
+
+/// Unitree's gait clock period in deploy_mujoco (s).
+const GAIT_PERIOD_S: f64 = 0.8;
+
+impl DeployConfig {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading deploy YAML {}", path.display()))?;
+        let c: Self = serde_yaml::from_str(&text).with_context(|| format!("deploy YAML {}", path.display()))?;
+        c.validate().with_context(|| format!("deploy YAML {}", path.display()))?;
+        Ok(c)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let n = self.num_actions;
+        for (key, v) in [("kps", &self.kps), ("kds", &self.kds), ("default_angles", &self.default_angles)] {
+            if v.len() != n {
+                bail!("`{key}` has {} entries, num_actions is {n}", v.len());
+            }
+            if !v.iter().all(|x| x.is_finite()) {
+                bail!("`{key}` has a non-finite entry");
+            }
+        }
+        if !(self.simulation_dt > 0.0 && self.simulation_dt.is_finite()) {
+            bail!("`simulation_dt` must be > 0, got {}", self.simulation_dt);
+        }
+        if self.control_decimation == 0 {
+            bail!("`control_decimation` must be at least 1");
+        }
+        if !(self.simulation_duration > 0.0) {
+            bail!("`simulation_duration` must be > 0, got {}", self.simulation_duration);
+        }
+        let expected = 9 + 3 * n + 2;
+        if self.num_obs != expected {
+            bail!("`num_obs` is {}, but the deploy observation for {n} actions has {expected} entries (ang vel 3, gravity 3, command 3, joint pos, joint vel and last action {n} each, sin/cos phase 2)", self.num_obs);
+        }
+        Ok(())
+    }
+}
+
+/// `{LEGGED_GYM_ROOT_DIR}` from the environment, relative paths from the YAML's folder.
+fn resolve(raw: &str, key: &str, yaml: &Path) -> Result<PathBuf> {
+    if raw == BUILTIN_G1 {
+        return Ok(PathBuf::from(BUILTIN_G1));
+    }
+    let mut s = raw.to_string();
+    if s.contains("{LEGGED_GYM_ROOT_DIR}") {
+        let root = std::env::var("LEGGED_GYM_ROOT_DIR").map_err(|_| anyhow::anyhow!("`{key}` = `{raw}` uses {{LEGGED_GYM_ROOT_DIR}}; set that variable or pass --{}", if key == "xml_path" { "xml" } else { "policy" }))?;
+        s = s.replace("{LEGGED_GYM_ROOT_DIR}", &root);
+    }
+    let p = PathBuf::from(s);
+    Ok(if p.is_relative() { yaml.parent().unwrap_or(Path::new(".")).join(p) } else { p })
+}
+
+/// Removes every `<tag .../>` element for which `drop` holds (self-closing elements only, as
+/// mesh assets and mesh geoms are in robot descriptions).
+fn remove_elements(xml: &str, tag: &str, drop: impl Fn(&str) -> bool) -> String {
+    let open = format!("<{tag} ");
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    while let Some(i) = rest.find(&open) {
+        let Some(len) = rest[i..].find("/>") else { break };
+        let element = &rest[i..i + len + 2];
+        out.push_str(&rest[..i]);
+        if !drop(element) {
+            out.push_str(element);
+        }
+        rest = &rest[i + len + 2..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The user's MJCF with the box terrain (and, if the world has no geom at all, a floor).
+fn scene(xml_path: &Path, terrain: &BoxTerrain, strip_meshes: bool, dt: f64) -> Result<MjModel> {
+    let mut xml = if xml_path == Path::new(BUILTIN_G1) {
+        afrl_sim::model::g1_mjcf(&afrl_sim::model::ModelOptions { timestep: dt, ..Default::default() })
+    } else {
+        std::fs::read_to_string(xml_path).with_context(|| format!("reading MJCF {}", xml_path.display()))?
+    };
+    if strip_meshes {
+        xml = remove_elements(&xml, "mesh", |_| true);
+        xml = remove_elements(&xml, "geom", |e| e.contains(" mesh=\""));
+    }
+    // contype/conaffinity all ones: the boxes collide with whatever bits the robot's geoms use.
+    let boxes: String = terrain
+        .boxes()
+        .iter()
+        .enumerate()
+        .map(|(i, b)| format!(r#"<geom name="afrl_step{i}" type="box" pos="{} {} {}" size="{} {} {}" contype="65535" conaffinity="65535" rgba="0.55 0.5 0.45 1"/>"#, b.centre[0], b.centre[1], b.centre[2], b.half[0], b.half[1], b.half[2]))
+        .collect();
+    let with = |extra: &str| -> Result<String> {
+        let at = xml.find("<worldbody>").with_context(|| format!("{}: no <worldbody>", xml_path.display()))? + "<worldbody>".len();
+        Ok(format!("{}{extra}{}", &xml[..at], &xml[at..]))
+    };
+    let mut model = compile_beside(xml_path, &with(&boxes)?)?;
+    let world_geoms = model.geom_bodyid().iter().filter(|&&b| b == 0).count() - terrain.boxes().len();
+    if world_geoms == 0 {
+        eprintln!("note: {} has no floor; adding a plane at z = 0", xml_path.display());
+        let floor = r#"<geom name="afrl_floor" type="plane" size="0 0 0.05" contype="65535" conaffinity="65535"/>"#;
+        model = compile_beside(xml_path, &with(&format!("{floor}{boxes}"))?)?;
+    }
+    // SAFETY: opt.timestep is a plain field of the compiled model, read by the next mj_step.
+    unsafe { model.ffi_mut().opt.timestep = dt };
+    Ok(model)
+}
+
+/// Compiles MJCF text as if it were the file at `path`, so includes and mesh paths resolve.
+fn compile_beside(path: &Path, xml: &str) -> Result<MjModel> {
+    if path == Path::new(BUILTIN_G1) {
+        return MjModel::from_xml_string(xml).map_err(|e| anyhow::anyhow!("MuJoCo could not load afrl's G1 model: {e}"));
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(".afrl-sim2sim-{}.xml", std::process::id()));
+    let compiled = match std::fs::write(&tmp, xml) {
+        Ok(()) => {
+            let r = MjModel::from_xml(&tmp);
+            let _ = std::fs::remove_file(&tmp);
+            r.map_err(|e| e.to_string())
+        }
+        Err(_) => MjModel::from_xml_string(xml).map_err(|e| e.to_string()),
+    };
+    compiled.map_err(|e| {
+        let hint = if e.contains("mesh") || e.contains(".stl") || e.contains(".STL") || e.contains(".obj") { " (mesh files missing? --strip-meshes keeps only the primitive geoms)" } else { "" };
+        anyhow::anyhow!("MuJoCo could not load {}: {e}{hint}", path.display())
+    })
+}
+
+/// Unitree's deploy loop assumes a floating base, then `num_actions` hinges driven by as many
+/// motors, in the same order; anything else would silently mis-wire the policy.
+fn check_model(m: &MjModel, n: usize, path: &Path) -> Result<()> {
+    let f = m.ffi();
+    let free = f.njnt > 0 && m.jnt_type()[0] as i32 == mujoco_rs::mujoco_c::mjtJoint::mjJNT_FREE as i32;
+    if !free || f.nq as usize != 7 + n || f.nv as usize != 6 + n || f.nu as usize != n {
+        bail!(
+            "{}: the deploy YAML's num_actions = {n} needs a free base joint followed by {n} hinge joints and {n} actuators (nq = {}, nv = {}, nu = {}); this model has nq = {}, nv = {}, nu = {}{}",
+            path.display(),
+            7 + n,
+            6 + n,
+            n,
+            f.nq,
+            f.nv,
+            f.nu,
+            if free { "" } else { ", and its first joint is not free" }
+        );
+    }
+    Ok(())
+}
+
+fn gravity_in_base(q: &[f64]) -> [f64; 3] {
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    [2.0 * (-z * x + w * y), -2.0 * (z * y + w * x), 1.0 - 2.0 * (w * w + z * z)]
+}
+
+fn roll_pitch(q: &[f64]) -> (f64, f64) {
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
+    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
+    (roll, pitch)
+}
+
+/// World vector v in the base frame of quaternion q (w, x, y, z).
+fn to_base(q: &[f64], v: &[f64]) -> [f64; 3] {
+    let (w, x, y, z) = (q[0], -q[1], -q[2], -q[3]);
+    // Rotate by the conjugate: v' = v + 2 u x (u x v + w v), u = (x, y, z).
+    let u = [x, y, z];
+    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let vv = [v[0], v[1], v[2]];
+    let t = cross(u, vv);
+    let t = [t[0] + w * vv[0], t[1] + w * vv[1], t[2] + w * vv[2]];
+    let t2 = cross(u, t);
+    [vv[0] + 2.0 * t2[0], vv[1] + 2.0 * t2[1], vv[2] + 2.0 * t2[2]]
+}
+
+#[derive(serde::Serialize)]
+struct Sim2SimReport {
+    #[serde(flatten)]
+    play: PlayReport,
+    fell: bool,
+    seconds_upright: f64,
+    xml: String,
+    policy: String,
+    height_scan: bool,
+}
+
+pub fn run(a: Sim2SimArgs) -> Result<()> {
+    let cfg = DeployConfig::load(&a.deploy_yaml)?;
+    if !cfg.other.is_empty() {
+        eprintln!("note: {} keys not used by this loop: {}", a.deploy_yaml.display(), cfg.other.keys().cloned().collect::<Vec<_>>().join(", "));
+    }
+    let xml_path = match &a.xml {
+        Some(p) => p.clone(),
+        None => resolve(&cfg.xml_path, "xml_path", &a.deploy_yaml)?,
+    };
+    let policy_path = match &a.policy {
+        Some(p) => p.clone(),
+        None => resolve(&cfg.policy_path, "policy_path", &a.deploy_yaml)?,
+    };
+    let seconds = a.seconds.unwrap_or(cfg.simulation_duration);
+    if !(seconds > 0.0 && seconds.is_finite()) {
+        bail!("--seconds must be > 0, got {seconds}");
+    }
+    let cmd = match &a.cmd {
+        Some(s) => parse_cmd(s)?,
+        None => cfg.cmd_init,
+    };
+    let spec: afrl_terrain::TerrainSpec = a.terrain.parse()?;
+    let terrain = BoxTerrain::from_spec(&spec, a.tread, a.stair_steps, cmd[0] * seconds)?;
+    let mut policy = DeployPolicy::load(&policy_path).with_context(|| format!("loading policy {}", policy_path.display()))?;
+    let n = cfg.num_actions;
+    if policy.num_actions() != n {
+        bail!("{} outputs {} actions, the deploy YAML's num_actions is {n}", policy_path.display(), policy.num_actions());
+    }
+    let scan_cfg = afrl_sim::config::HeightScanConfig::default();
+    let height_scan = match policy.num_obs() {
+        x if x == cfg.num_obs => false,
+        x if x == cfg.num_obs + scan_cfg.num_points() => true,
+        x => bail!("{} expects {x} observations; the deploy YAML gives {} ({} with afrl's {}-point height scan)", policy_path.display(), cfg.num_obs, cfg.num_obs + scan_cfg.num_points(), scan_cfg.num_points()),
+    };
+    let model = scene(&xml_path, &terrain, a.strip_meshes, cfg.simulation_dt)?;
+    check_model(&model, n, &xml_path)?;
+    let outcome = simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg))?;
+    let r = Sim2SimReport {
+        play: outcome.report(&cfg, cmd, seconds, &a.terrain, &terrain),
+        fell: outcome.fell,
+        seconds_upright: outcome.seconds_upright,
+        xml: xml_path.display().to_string(),
+        policy: policy_path.display().to_string(),
+        height_scan,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "{} in {} on {}: {} after {:.2} s, dx {:.2} m, vx {:.2} m/s, tracking error {:.3} m/s{}",
+            r.policy,
+            r.xml,
+            a.terrain,
+            if r.fell { "fell" } else { "upright" },
+            r.seconds_upright,
+            r.play.mean_dx_m,
+            r.play.mean_vx_mps,
+            r.play.tracking_error_mps,
+            r.play.mean_steps_climbed.map_or(String::new(), |s| format!(", {s:+.0} steps"))
+        );
+    }
+    Ok(())
+}
+
+struct Outcome {
+    fell: bool,
+    seconds_upright: f64,
+    dx: f64,
+    dz: f64,
+    steps_gained: i64,
+    tracking_error: f64,
+    yaw_rate_error: f64,
+}
+
+impl Outcome {
+    fn report(&self, cfg: &DeployConfig, cmd: [f64; 3], seconds: f64, spec: &str, t: &BoxTerrain) -> PlayReport {
+        PlayReport {
+            robots: 1,
+            seconds,
+            command: cmd,
+            sim_dt: cfg.simulation_dt,
+            decimation: cfg.control_decimation,
+            survival_rate: if self.fell { 0.0 } else { 1.0 },
+            falls: self.fell as usize,
+            edge_reached: 0,
+            border_m: 0.0,
+            mean_dx_m: self.dx,
+            mean_vx_mps: self.dx / self.seconds_upright.max(1e-9),
+            tracking_error_mps: self.tracking_error,
+            mean_abs_yaw_rate_error: self.yaw_rate_error,
+            terrain: format!("{spec} (boxes)"),
+            mean_dz_m: self.dz,
+            mean_steps_climbed: (t.rise > 0.0).then_some(self.steps_gained as f64),
+            fault_resets: 0,
+            per_robot: Vec::new(),
+        }
+    }
+}
+
+/// Terrain height under (x, y): a ray down from above, skipping the robot's own geoms.
+fn ground_height(d: &mut mujoco_rs::prelude::MjData<&MjModel>, x: f64, y: f64, top: f64) -> f64 {
+    let mut z = top;
+    for _ in 0..8 {
+        let (geom, dist) = d.ray(&[x, y, z], &[0.0, 0.0, -1.0], None, true, None, None);
+        let Some(g) = geom else { return f64::NEG_INFINITY };
+        let hit = z - dist;
+        if d.model().geom_bodyid()[g] == 0 {
+            return hit;
+        }
+        z = hit - 1e-4;
+    }
+    f64::NEG_INFINITY
+}
+
+fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>) -> Result<Outcome> {
+    let n = cfg.num_actions;
+    let mut d = model.make_data();
+    // Unitree starts from the model's reference pose; a descending start stands on the platform.
+    d.qpos_mut()[2] += terrain.start_height();
+    d.forward();
+    let x0 = d.qpos()[0];
+    let z0 = terrain.height_at(x0);
+    let mut target = cfg.default_angles.clone();
+    let mut action = vec![0.0f32; n];
+    let mut obs = vec![0.0f32; policy.num_obs()];
+    let scan_points = scan.map(|s| s.points()).unwrap_or_default();
+    let total = (seconds / cfg.simulation_dt).round() as usize;
+    let (mut fell, mut upright_steps) = (false, 0usize);
+    let (mut err_sum, mut yaw_sum, mut samples) = (0.0, 0.0, 0usize);
+    for counter in 1..=total {
+        {
+            let (q, v) = (d.qpos()[7..7 + n].to_vec(), d.qvel()[6..6 + n].to_vec());
+            let ctrl = d.ctrl_mut();
+            for j in 0..n {
+                ctrl[j] = cfg.kps[j] * (target[j] - q[j]) - cfg.kds[j] * v[j];
+            }
+        }
+        d.step();
+        if counter % cfg.control_decimation != 0 {
+            continue;
+        }
+        let (qpos, qvel) = (d.qpos().to_vec(), d.qvel().to_vec());
+        let quat = &qpos[3..7];
+        let phase = (counter as f64 * cfg.simulation_dt) % GAIT_PERIOD_S / GAIT_PERIOD_S;
+        let g = gravity_in_base(quat);
+        for k in 0..3 {
+            obs[k] = (qvel[3 + k] * cfg.ang_vel_scale) as f32;
+            obs[3 + k] = g[k] as f32;
+            obs[6 + k] = (cmd[k] * cfg.cmd_scale[k]) as f32;
+        }
+        for j in 0..n {
+            obs[9 + j] = ((qpos[7 + j] - cfg.default_angles[j]) * cfg.dof_pos_scale) as f32;
+            obs[9 + n + j] = (qvel[6 + j] * cfg.dof_vel_scale) as f32;
+            obs[9 + 2 * n + j] = action[j];
+        }
+        obs[9 + 3 * n] = (2.0 * std::f64::consts::PI * phase).sin() as f32;
+        obs[10 + 3 * n] = (2.0 * std::f64::consts::PI * phase).cos() as f32;
+        if let Some(s) = scan {
+            let yaw = (2.0 * (quat[0] * quat[3] + quat[1] * quat[2])).atan2(1.0 - 2.0 * (quat[2] * quat[2] + quat[3] * quat[3]));
+            let (c, sn) = (yaw.cos(), yaw.sin());
+            for (k, p) in scan_points.iter().enumerate() {
+                let (x, y) = (qpos[0] + c * p[0] - sn * p[1], qpos[1] + sn * p[0] + c * p[1]);
+                let h = ground_height(&mut d, x, y, qpos[2] + 1.0);
+                obs[cfg.num_obs + k] = ((qpos[2] - s.offset - h).clamp(-1.0, 1.0) * s.scale) as f32;
+            }
+        }
+        policy.act(&obs, &mut action)?;
+        for j in 0..n {
+            target[j] = action[j] as f64 * cfg.action_scale + cfg.default_angles[j];
+        }
+        // The paper's fall criterion, on the ground under the base.
+        let (roll, pitch) = roll_pitch(quat);
+        if qpos[2] - terrain.height_at(qpos[0]) < 0.3 || roll.abs() > 0.5 || pitch.abs() > 0.5 || !qpos.iter().all(|v| v.is_finite()) {
+            fell = true;
+            break;
+        }
+        upright_steps = counter;
+        let v = to_base(quat, &qvel[0..3]);
+        err_sum += ((cmd[0] - v[0]).powi(2) + (cmd[1] - v[1]).powi(2)).sqrt();
+        yaw_sum += (cmd[2] - qvel[5]).abs();
+        samples += 1;
+    }
+    let x = d.qpos()[0];
+    Ok(Outcome {
+        fell,
+        seconds_upright: upright_steps as f64 * cfg.simulation_dt,
+        dx: x - x0,
+        dz: terrain.height_at(x) - z0,
+        steps_gained: terrain.steps_gained(x),
+        tracking_error: err_sum / samples.max(1) as f64,
+        yaw_rate_error: yaw_sum / samples.max(1) as f64,
+    })
+}
