@@ -12,6 +12,7 @@ mod fuzzy_cmd;
 mod g1_task;
 mod play;
 mod raster;
+mod render;
 mod eval;
 mod pipeline;
 mod sim2sim;
@@ -45,6 +46,8 @@ enum Command {
     Compare(curves::CompareArgs),
     /// Write a checkpoint's actor in another stack's format (rsl_rl safetensors, ONNX).
     Export(export::ExportArgs),
+    /// Pictures of a rollout with MuJoCo's renderer, offscreen (EGL + Mesa): GIF or PNG.
+    Render(render::RenderArgs),
     /// Run a policy in any G1 MJCF with Unitree's deploy loop, from their deploy YAML.
     Sim2sim(sim2sim::Sim2SimArgs),
     /// Build a terrain from a spec; report each tile's requested and measured parameter.
@@ -97,6 +100,7 @@ fn main() {
         Command::Terrain(a) => terrain_cmd::run(a),
         Command::Export(a) => export::run(a),
         Command::Sim2sim(a) => sim2sim::run(a),
+        Command::Render(a) => render::run(a),
         Command::Model { out, timestep } => write_model(&out, timestep),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
         Command::Compare(a) => curves::compare(a),

@@ -335,6 +335,11 @@ impl VecEnv {
         self.fault_resets
     }
 
+    /// The robot's MuJoCo model and data (read-only: for pictures and inspection).
+    pub fn robot_data(&self, robot: usize) -> &crate::mj::Data {
+        &self.robots[robot].data
+    }
+
     pub fn base_state(&self, robot: usize) -> BaseState {
         self.robots[robot].base_state()
     }

@@ -53,9 +53,10 @@ impl Ground {
     /// MJCF `<asset>` content and world geom for this ground.
     pub fn mjcf(&self, plane_friction: f64) -> (String, String) {
         match &self.terrain {
+            // A small checker texture (3 KB per model copy) so pictures show motion over the floor.
             None => (
-                String::new(),
-                format!(r#"<geom name="floor" type="plane" size="0 0 0.05" group="{GROUND_GROUP}" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.8 0.8 0.8 1"/>"#),
+                r#"<texture name="floor_grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.82" rgb2="0.68 0.68 0.7" width="32" height="32"/><material name="floor_grid" texture="floor_grid" texrepeat="1 1" texuniform="true"/>"#.to_string(),
+                format!(r#"<geom name="floor" type="plane" size="0 0 0.05" group="{GROUND_GROUP}" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" material="floor_grid"/>"#),
             ),
             Some(t) => {
                 let r = (self.window - 1) as f64 * t.h / 2.0;

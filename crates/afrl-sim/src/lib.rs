@@ -10,6 +10,7 @@ pub mod mj;
 pub mod mjbatch;
 pub mod model;
 pub mod obs;
+pub mod render;
 pub mod rewards;
 pub mod robot;
 
