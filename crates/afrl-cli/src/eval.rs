@@ -80,11 +80,27 @@ fn reachable_steps(cfg: &afrl_sim::EnvConfig) -> f64 {
     (((g.tile_size - g.platform_size) / 2.0) / g.step_width).floor().max(1.0)
 }
 
-pub fn run(a: EvalArgs) -> Result<()> {
+/// One evaluation: a policy on a terrain over seeded trials.
+#[derive(Clone, Debug)]
+pub struct EvalSpec {
+    pub policy: PathBuf,
+    pub terrain: String,
+    pub robots: usize,
+    pub trials: usize,
+    pub seed: u64,
+    pub cmd: [f64; 3],
+    pub seconds: f64,
+    pub conditions: ConditionSet,
+    pub config: Option<PathBuf>,
+    pub threads: usize,
+}
+
+/// The evaluation report (the JSON `afrl eval --json` prints).
+pub fn evaluate(a: &EvalSpec) -> Result<serde_json::Value> {
     if a.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let cmd = play::parse_cmd(&a.cmd)?;
+    let cmd = a.cmd;
     let conditions = match a.conditions {
         ConditionSet::Nominal => Conditions { randomize: false, noise: false, reset_noise: true },
         ConditionSet::Randomized => Conditions { randomize: true, noise: true, reset_noise: true },
@@ -148,6 +164,25 @@ pub fn run(a: EvalArgs) -> Result<()> {
         "mean_vx_mps": vm,
         "per_trial": trials,
     });
+    Ok(report)
+}
+
+pub fn run(a: EvalArgs) -> Result<()> {
+    let spec = EvalSpec {
+        policy: a.policy.clone(),
+        terrain: a.terrain.clone(),
+        robots: a.robots,
+        trials: a.trials,
+        seed: a.seed,
+        cmd: play::parse_cmd(&a.cmd)?,
+        seconds: a.seconds,
+        conditions: a.conditions,
+        config: a.config.clone(),
+        threads: a.threads,
+    };
+    let report = evaluate(&spec)?;
+    let f = |k: &str| report[k].as_f64().unwrap_or(f64::NAN);
+    let (sm, ss, tm, ts, vm, em) = (f("success_rate_mean"), f("success_rate_std"), f("traversal_rate_mean"), f("traversal_rate_std"), f("mean_vx_mps"), f("tracking_error_mps_mean"));
     if a.json {
         println!("{report}");
     }

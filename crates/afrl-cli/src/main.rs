@@ -1,6 +1,7 @@
 //! `afrl`: train, evaluate and inspect G1 locomotion policies with adaptive fuzzy reward shaping.
 use clap::{Parser, Subcommand};
 
+mod ablate;
 mod bench_env;
 mod bench_learner;
 mod bench_fuzzy;
@@ -46,6 +47,8 @@ enum Command {
     Compare(curves::CompareArgs),
     /// Write a checkpoint's actor in another stack's format (rsl_rl safetensors, ONNX).
     Export(export::ExportArgs),
+    /// The ablation study: every variant x seed trained (resumable), evaluated, tabled, plotted.
+    Ablate(ablate::AblateArgs),
     /// Pictures of a rollout with MuJoCo's renderer, offscreen (EGL + Mesa): GIF or PNG.
     Render(render::RenderArgs),
     /// Run a policy in any G1 MJCF with Unitree's deploy loop, from their deploy YAML.
@@ -101,6 +104,7 @@ fn main() {
         Command::Export(a) => export::run(a),
         Command::Sim2sim(a) => sim2sim::run(a),
         Command::Render(a) => render::run(a),
+        Command::Ablate(a) => ablate::run(a),
         Command::Model { out, timestep } => write_model(&out, timestep),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
         Command::Compare(a) => curves::compare(a),

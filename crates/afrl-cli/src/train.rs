@@ -38,6 +38,20 @@ pub struct TrainArgs {
 /// in a process (the phases of `afrl pipeline`) all see it.
 static STOP: AtomicBool = AtomicBool::new(false);
 
+/// Whether Ctrl-C was pressed (installs the handler on first use).
+pub fn stop_requested() -> bool {
+    install_ctrlc();
+    STOP.load(Ordering::SeqCst)
+}
+
+/// "N logical CPUs, OS arch, hostname" of this machine, for result files.
+pub fn machine_description() -> String {
+    let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map(|s| s.trim().to_string()).unwrap_or_default();
+    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|c| c.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string())).unwrap_or_default();
+    format!("{cpus} logical CPUs ({model}), {} {}, host {host}, no GPU used", std::env::consts::OS, std::env::consts::ARCH)
+}
+
 fn install_ctrlc() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {

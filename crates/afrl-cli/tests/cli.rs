@@ -111,9 +111,13 @@ fn config_errors_name_the_key() {
                 dirs.push(f);
                 continue;
             }
-            let pipeline = f.parent().unwrap().ends_with("pipelines");
-            let (code, _, err) = if pipeline {
+            let parent = f.parent().unwrap();
+            let (code, _, err) = if parent.ends_with("pipelines") {
                 afrl(&["pipeline", "--check", "--pipeline", f.to_str().unwrap(), "--run-name", "check"])
+            } else if parent.ends_with("ablations") {
+                afrl(&["ablate", "--check", "--config", f.to_str().unwrap()])
+            } else if parent.ends_with("deploy") {
+                afrl(&["sim2sim", "--deploy-yaml", f.to_str().unwrap(), "--seconds", "0.1"])
             } else {
                 afrl(&["bench", "env", "--config", f.to_str().unwrap(), "--robots", "1", "--steps", "1"])
             };

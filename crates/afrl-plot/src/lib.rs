@@ -107,6 +107,43 @@ pub fn line_chart(path: &Path, chart: &Chart, series: &[Series]) -> Result<(), P
     root.present().map_err(draw_err)
 }
 
+/// A mean curve with a shaded band around it (e.g. min..max over seeds).
+#[derive(Clone, Debug)]
+pub struct Band {
+    pub label: String,
+    pub mean: Vec<(f64, f64)>,
+    /// (x, low, high), in increasing x.
+    pub band: Vec<(f64, f64, f64)>,
+}
+
+/// Draws each band as a translucent area under its mean line, with a legend, and writes a PNG.
+pub fn band_chart(path: &Path, chart: &Chart, bands: &[Band]) -> Result<(), PlotError> {
+    ensure_font()?;
+    let xs = || bands.iter().flat_map(|b| b.mean.iter().map(|p| p.0).chain(b.band.iter().map(|p| p.0)));
+    let ys = || bands.iter().flat_map(|b| b.mean.iter().map(|p| p.1).chain(b.band.iter().flat_map(|p| [p.1, p.2])));
+    let xr = chart.x_range.or_else(|| span(xs())).ok_or(PlotError::Empty("no finite x values"))?;
+    let yr = chart.y_range.or_else(|| span(ys())).ok_or(PlotError::Empty("no finite y values"))?;
+    let root = BitMapBackend::new(path, chart.size).into_drawing_area();
+    root.fill(&WHITE).map_err(draw_err)?;
+    let mut ctx = plane(&root, chart, xr, yr)?;
+    for (k, b) in bands.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let ok = |v: &f64| v.is_finite();
+        let mut outline: Vec<(f64, f64)> = b.band.iter().filter(|p| ok(&p.0) && ok(&p.2)).map(|p| (p.0, p.2)).collect();
+        outline.extend(b.band.iter().rev().filter(|p| ok(&p.0) && ok(&p.1)).map(|p| (p.0, p.1)));
+        if outline.len() >= 3 {
+            ctx.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18).filled()))).map_err(draw_err)?;
+        }
+        let pts: Vec<(f64, f64)> = b.mean.iter().copied().filter(|p| ok(&p.0) && ok(&p.1)).collect();
+        ctx.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(draw_err)?
+            .label(b.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    ctx.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font((FONT, 14)).draw().map_err(draw_err)?;
+    root.present().map_err(draw_err)
+}
+
 /// Colour map from blue (low) to red (high).
 fn heat(t: f64) -> RGBColor {
     let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { return RGBColor(200, 200, 200) };
