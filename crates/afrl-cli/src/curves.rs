@@ -90,7 +90,7 @@ pub fn write_curves(run: &Path) -> Result<()> {
     Ok(())
 }
 
-fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
+pub fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     let mut out = Vec::with_capacity(points.len());
     let mut sum = 0.0;
     for (i, p) in points.iter().enumerate() {

@@ -14,6 +14,7 @@ mod g1_task;
 mod play;
 mod raster;
 mod render;
+mod report;
 mod eval;
 mod pipeline;
 mod sim2sim;
@@ -49,6 +50,8 @@ enum Command {
     Export(export::ExportArgs),
     /// The ablation study: every variant x seed trained (resumable), evaluated, tabled, plotted.
     Ablate(ablate::AblateArgs),
+    /// REPORT.md with success tables, curves, the ablation, fuzzy plots and robot pictures.
+    Report(report::ReportArgs),
     /// Pictures of a rollout with MuJoCo's renderer, offscreen (EGL + Mesa): GIF or PNG.
     Render(render::RenderArgs),
     /// Run a policy in any G1 MJCF with Unitree's deploy loop, from their deploy YAML.
@@ -105,6 +108,7 @@ fn main() {
         Command::Sim2sim(a) => sim2sim::run(a),
         Command::Render(a) => render::run(a),
         Command::Ablate(a) => ablate::run(a),
+        Command::Report(a) => report::run(a),
         Command::Model { out, timestep } => write_model(&out, timestep),
         Command::Curves { run } => curves::write_curves(&run).map(|()| println!("wrote {}/curve_*.png", run.display())),
         Command::Compare(a) => curves::compare(a),

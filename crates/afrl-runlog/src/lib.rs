@@ -51,9 +51,15 @@ impl RunLog {
 }
 
 /// Reads a scalars JSONL back into (iteration, name → value) rows, skipping a torn last line
-/// (a run killed mid-write).
+/// (a run killed mid-write). A `.gz` file (as results are committed) is decompressed.
 pub fn read_jsonl(path: &Path) -> std::io::Result<Vec<serde_json::Map<String, serde_json::Value>>> {
-    let text = std::fs::read_to_string(path)?;
+    let text = if path.extension().is_some_and(|e| e == "gz") {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(std::fs::File::open(path)?), &mut s)?;
+        s
+    } else {
+        std::fs::read_to_string(path)?
+    };
     Ok(text
         .lines()
         .filter_map(|l| match serde_json::from_str::<serde_json::Value>(l) {
