@@ -161,7 +161,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let machine = crate::train::machine_description();
     let mut md = String::new();
     writeln!(md, "# {}\n", f.title)?;
-    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; the paper's numbers are quoted in their own column and labelled as the paper's.\n", a.config.display(), a.out.display())?;
+    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; what the paper reports is quoted after each table and labelled as the paper's.\n", a.config.display(), a.out.display())?;
     writeln!(md, "## Policies\n\n| name | file | how it was trained |\n|---|---|---|")?;
     for p in &f.policy {
         writeln!(md, "| {} | `{}` | {} |", p.name, p.path.display(), p.trained)?;
