@@ -32,6 +32,26 @@ pub struct EvalArgs {
     /// Print JSON
     #[arg(long)]
     pub json: bool,
+    /// Which fuzzylite's semantics to follow where the two differ (docs/fuzzy.md)
+    #[arg(long, value_enum, default_value_t = CompatArg::Fuzzylite7)]
+    pub compat: CompatArg,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum CompatArg {
+    /// C++ fuzzylite 7 (the reference outputs in ../shared/conformance/fuzzylite)
+    Fuzzylite7,
+    /// pyfuzzylite 8 (the fuzzylite on PyPI today)
+    Pyfuzzylite8,
+}
+
+impl From<CompatArg> for afrl_fuzzy::Compat {
+    fn from(c: CompatArg) -> Self {
+        match c {
+            CompatArg::Fuzzylite7 => afrl_fuzzy::Compat::Fuzzylite7,
+            CompatArg::Pyfuzzylite8 => afrl_fuzzy::Compat::Pyfuzzylite8,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -44,6 +64,8 @@ pub struct PlotArgs {
     /// Grid points per axis of a control surface
     #[arg(long, default_value_t = 81)]
     pub grid: usize,
+    #[arg(long, value_enum, default_value_t = CompatArg::Fuzzylite7)]
+    pub compat: CompatArg,
 }
 
 pub fn run(cmd: FuzzyCommand) -> anyhow::Result<()> {
@@ -53,9 +75,14 @@ pub fn run(cmd: FuzzyCommand) -> anyhow::Result<()> {
     }
 }
 
-pub fn load_engine(path: &Path) -> anyhow::Result<Engine> {
+/// Reads an engine; what fuzzylite would only warn about (a term name defined twice) is printed.
+pub fn load_engine(path: &Path, compat: CompatArg) -> anyhow::Result<Engine> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read FLL file {}", path.display()))?;
-    afrl_fuzzy::engine_from_fll(&text).with_context(|| format!("in FLL file {}", path.display()))
+    let (engine, warnings) = afrl_fuzzy::engine_from_fll_with(&text, compat.into()).with_context(|| format!("in FLL file {}", path.display()))?;
+    for w in warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(engine)
 }
 
 fn parse_inputs(engine: &Engine, spec: &str) -> anyhow::Result<Vec<f64>> {
@@ -77,7 +104,7 @@ fn parse_inputs(engine: &Engine, spec: &str) -> anyhow::Result<Vec<f64>> {
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let mut engine = load_engine(&a.fll)?;
+    let mut engine = load_engine(&a.fll, a.compat)?;
     if let Some(fld_path) = &a.fld {
         let text = std::fs::read_to_string(fld_path).with_context(|| format!("cannot read FLD file {}", fld_path.display()))?;
         let data = fld::parse(&text).map_err(anyhow::Error::msg).with_context(|| format!("in FLD file {}", fld_path.display()))?;
@@ -139,7 +166,7 @@ fn term_series(term: &Term, lo: f64, hi: f64, samples: usize) -> Option<Series> 
 }
 
 fn plot(a: PlotArgs) -> anyhow::Result<()> {
-    let mut engine = load_engine(&a.fll)?;
+    let mut engine = load_engine(&a.fll, a.compat)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     let model = engine.model().clone();
     let mut written = Vec::new();

@@ -5,6 +5,7 @@ use crate::model::{Defuzzifier, OutputVariable, WeightedType};
 use crate::norm::{SNorm, TNorm};
 use crate::ops;
 use crate::term::Ctx;
+use crate::Compat;
 
 /// A term of an output variable activated by a rule in the current cycle.
 #[derive(Clone, Copy, Debug)]
@@ -50,17 +51,17 @@ impl Scratch {
 
 impl OutputPlan {
     /// Resolutions are bounded by `Model::validate`.
-    pub fn new(o: &OutputVariable) -> OutputPlan {
+    pub fn new(o: &OutputVariable, compat: Compat) -> OutputPlan {
         let res = match o.defuzzifier.and_then(|d| d.resolution()) {
             Some(res) if (o.minimum + o.maximum).is_finite() => res,
             _ => return OutputPlan(None),
         };
         let dx = (o.maximum - o.minimum) / res as f64;
-        OutputPlan(Some(tabulate(o, (0..res).map(|i| o.minimum + (i as f64 + 0.5) * dx).collect())))
+        OutputPlan(Some(tabulate(o, (0..res).map(|i| o.minimum + (i as f64 + 0.5) * dx).collect(), compat)))
     }
 }
 
-fn tabulate(o: &OutputVariable, xs: Vec<f64>) -> Samples {
+fn tabulate(o: &OutputVariable, xs: Vec<f64>, compat: Compat) -> Samples {
     let table = o
         .terms
         .iter()
@@ -68,7 +69,7 @@ fn tabulate(o: &OutputVariable, xs: Vec<f64>) -> Samples {
             if t.shape.depends_on_variables() {
                 None
             } else {
-                Some(xs.iter().map(|&x| t.membership(x, Ctx::EMPTY)).collect())
+                Some(xs.iter().map(|&x| t.membership_with(x, Ctx::EMPTY, compat)).collect())
             }
         })
         .collect::<Vec<Option<Vec<f64>>>>();
@@ -77,7 +78,7 @@ fn tabulate(o: &OutputVariable, xs: Vec<f64>) -> Samples {
 }
 
 /// Aggregated membership at every sample point: fold_k agg(mu, imp(term_k(x), degree_k)).
-fn aggregate(samples: &Samples, var: &OutputVariable, acts: &[Activated], ctx: Ctx, mu: &mut [f64], merged: &mut [f64]) {
+fn aggregate(samples: &Samples, var: &OutputVariable, acts: &[Activated], ctx: Ctx, mu: &mut [f64], merged: &mut [f64], compat: Compat) {
     let n = samples.xs.len();
     let mu = &mut mu[..n];
     mu.fill(0.0);
@@ -88,6 +89,8 @@ fn aggregate(samples: &Samples, var: &OutputVariable, acts: &[Activated], ctx: C
     if merge_exactly(samples, agg, acts, merged) {
         return aggregate_merged(samples, acts[0].implication, merged, mu);
     }
+    // The NaN-ignoring fast paths equal pyfuzzylite's NaN-propagating norms when no NaN occurs.
+    let fast = compat == Compat::Fuzzylite7 || samples.mergeable;
     for a in acts {
         let Some(imp) = a.implication else {
             mu.fill(f64::NAN);
@@ -95,11 +98,16 @@ fn aggregate(samples: &Samples, var: &OutputVariable, acts: &[Activated], ctx: C
         };
         let d = a.degree;
         match &samples.table[a.term] {
-            Some(tab) => aggregate_tabulated(agg, imp, d, tab, mu),
+            Some(tab) if fast => aggregate_tabulated(agg, imp, d, tab, mu, compat),
+            Some(tab) => {
+                for (m, &t) in mu.iter_mut().zip(tab) {
+                    *m = agg.compute_exact(*m, imp.compute_exact(t, d));
+                }
+            }
             None => {
                 let term = &var.terms[a.term];
                 for (m, &x) in mu.iter_mut().zip(&samples.xs) {
-                    *m = agg.compute(*m, imp.compute(term.membership(x, ctx), d));
+                    *m = agg.compute_with(*m, imp.compute_with(term.membership_with(x, ctx, compat), d, compat), compat);
                 }
             }
         }
@@ -148,7 +156,7 @@ fn aggregate_merged(samples: &Samples, imp: Option<TNorm>, merged: &[f64], mu: &
 }
 
 /// Monomorphised per norm pair so the common min/max loop compiles to vector code.
-fn aggregate_tabulated(agg: SNorm, imp: TNorm, d: f64, tab: &[f64], mu: &mut [f64]) {
+fn aggregate_tabulated(agg: SNorm, imp: TNorm, d: f64, tab: &[f64], mu: &mut [f64], compat: Compat) {
     #[inline(always)]
     fn run(mu: &mut [f64], tab: &[f64], f: impl Fn(f64, f64) -> f64) {
         for (m, &t) in mu.iter_mut().zip(tab) {
@@ -166,12 +174,21 @@ fn aggregate_tabulated(agg: SNorm, imp: TNorm, d: f64, tab: &[f64], mu: &mut [f6
             let v = t * d;
             m + v - m * v
         }),
-        _ => run(mu, tab, |m, t| agg.compute(m, imp.compute(t, d))),
+        _ if compat == Compat::Fuzzylite7 => run(mu, tab, |m, t| agg.compute(m, imp.compute(t, d))),
+        _ => run(mu, tab, |m, t| agg.compute_exact(m, imp.compute_exact(t, d))),
     }
 }
 
 /// The crisp value of a non-empty fuzzy output.
-pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch) -> f64 {
+pub(crate) fn defuzzify(
+    d: Defuzzifier,
+    var: &OutputVariable,
+    plan: &OutputPlan,
+    acts: &[Activated],
+    ctx: Ctx,
+    scratch: &mut Scratch,
+    compat: Compat,
+) -> f64 {
     match d {
         Defuzzifier::WeightedAverage(kind) | Defuzzifier::WeightedSum(kind) => {
             // As fuzzylite 7, activations of the same term are first combined into one, by the
@@ -184,7 +201,7 @@ pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan,
                     a.degree
                 } else {
                     match var.aggregation {
-                        Some(s) => s.compute(*g, a.degree),
+                        Some(s) => s.compute_with(*g, a.degree, compat),
                         None => *g + a.degree,
                     }
                 };
@@ -196,34 +213,39 @@ pub(crate) fn defuzzify(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan,
                 }
                 let term = &var.terms[t];
                 let z = match kind {
-                    WeightedType::TakagiSugeno => term.membership(w, ctx),
+                    WeightedType::TakagiSugeno => term.membership_with(w, ctx, compat),
                     // Automatic: monotonic terms are inverted, all others answer their
                     // membership, i.e. the Takagi-Sugeno value.
-                    WeightedType::Tsukamoto | WeightedType::Automatic => term.tsukamoto(w, ctx),
+                    WeightedType::Tsukamoto | WeightedType::Automatic => term.tsukamoto_with(w, ctx, compat),
                 };
                 sum += w * z;
                 weights += w;
             }
-            if matches!(d, Defuzzifier::WeightedAverage(_)) {
-                sum / weights
-            } else {
-                sum
+            match (d, compat) {
+                (Defuzzifier::WeightedAverage(_), _) => sum / weights,
+                (_, Compat::Fuzzylite7) => sum,
+                // pyfuzzylite 8 computes (sum / weights) · weights, NaN when the weights add to 0.
+                (_, Compat::Pyfuzzylite8) => sum / weights * weights,
             }
         }
-        _ => integral(d, var, plan, acts, ctx, scratch),
+        _ => integral(d, var, plan, acts, ctx, scratch, compat),
     }
 }
 
 /// Centroid, Bisector and the maximum defuzzifiers over the sampled aggregated membership, as
 /// fuzzylite 7 computes them (exact comparisons; LOM is the last and MOM the mean of all
 /// samples at the maximum).
-fn integral(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch) -> f64 {
+fn integral(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch, compat: Compat) -> f64 {
     // No samples means an infinite range, where fuzzylite answers NaN.
     let Some(samples) = &plan.0 else { return f64::NAN };
-    aggregate(samples, var, acts, ctx, &mut scratch.mu, &mut scratch.grouped);
+    aggregate(samples, var, acts, ctx, &mut scratch.mu, &mut scratch.grouped, compat);
     let xs = &samples.xs[..];
     let mu = &scratch.mu[..xs.len()];
     let points = mu.iter().copied().zip(xs.iter().copied());
+    let maximum = matches!(d, Defuzzifier::SmallestOfMaximum(_) | Defuzzifier::LargestOfMaximum(_) | Defuzzifier::MeanOfMaximum(_));
+    if compat == Compat::Pyfuzzylite8 && maximum {
+        return of_maximum_py8(d, mu, xs);
+    }
     match d {
         Defuzzifier::Centroid(_) => {
             let (mut area, mut moment) = (0.0, 0.0);
@@ -258,6 +280,40 @@ fn integral(d: Defuzzifier, var: &OutputVariable, plan: &OutputPlan, acts: &[Act
         }
         Defuzzifier::Bisector(_) => bisector(mu, xs, &mut scratch.work[..xs.len()]),
         _ => f64::NAN,
+    }
+}
+
+/// The aggregated membership at the sample points, for inspection (e.g. of near-ties).
+pub(crate) fn sampled(var: &OutputVariable, plan: &OutputPlan, acts: &[Activated], ctx: Ctx, scratch: &mut Scratch, compat: Compat) -> Option<(Vec<f64>, Vec<f64>)> {
+    let samples = plan.0.as_ref()?;
+    aggregate(samples, var, acts, ctx, &mut scratch.mu, &mut scratch.grouped, compat);
+    let n = samples.xs.len();
+    Some((samples.xs.clone(), scratch.mu[..n].to_vec()))
+}
+
+/// pyfuzzylite 8's maximum defuzzifiers: the samples where the membership is above 0 and equals
+/// the maximum exactly (NaN anywhere makes the maximum NaN); none gives NaN.
+fn of_maximum_py8(d: Defuzzifier, mu: &[f64], xs: &[f64]) -> f64 {
+    let mut ymax = f64::NEG_INFINITY;
+    for &y in mu {
+        if y.is_nan() {
+            return f64::NAN;
+        }
+        if y > ymax {
+            ymax = y;
+        }
+    }
+    if ymax.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return f64::NAN;
+    }
+    let at_max = || mu.iter().zip(xs).filter(|(y, _)| **y == ymax).map(|(_, x)| *x);
+    match d {
+        Defuzzifier::SmallestOfMaximum(_) => at_max().next().unwrap_or(f64::NAN),
+        Defuzzifier::LargestOfMaximum(_) => at_max().next_back().unwrap_or(f64::NAN),
+        _ => {
+            let (sum, count) = at_max().fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+            sum / count as f64
+        }
     }
 }
 

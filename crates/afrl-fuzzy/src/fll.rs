@@ -8,6 +8,7 @@ use crate::norm::{SNorm, TNorm};
 use crate::ops::{fmt_number, parse_number};
 use crate::rule::{parse_rule, rule_text};
 use crate::term::{Shape, Term};
+use crate::Compat;
 
 /// A problem in FLL text; `line` is 1-based, or 0 for problems of the engine as a whole.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -79,7 +80,7 @@ fn parse_range(v: &str, line: usize) -> Result<(f64, f64), FllError> {
     Ok((parse_num(parts[0], line, "range")?, parse_num(parts[1], line, "range")?))
 }
 
-fn parse_defuzzifier(v: &str, line: usize) -> Result<Option<Defuzzifier>, FllError> {
+fn parse_defuzzifier(v: &str, line: usize, default_resolution: usize) -> Result<Option<Defuzzifier>, FllError> {
     let parts: Vec<&str> = v.split_whitespace().collect();
     let Some(&name) = parts.first() else {
         return err(line, "defuzzifier needs a name");
@@ -92,7 +93,7 @@ fn parse_defuzzifier(v: &str, line: usize) -> Result<Option<Defuzzifier>, FllErr
     }
     let integral = |make: fn(usize) -> Defuzzifier| -> Result<Option<Defuzzifier>, FllError> {
         let res = match parts.get(1) {
-            None => Defuzzifier::DEFAULT_RESOLUTION,
+            None => default_resolution,
             Some(p) => {
                 let r = parse_num(p, line, "resolution")?;
                 if !(1.0..=Defuzzifier::MAX_RESOLUTION as f64).contains(&r) || r.fract() != 0.0 {
@@ -216,8 +217,24 @@ fn variable_key(
 }
 
 /// Reads an engine from FLL text. Rules and function terms are resolved after every variable is
-/// known, so the order of sections does not matter.
+/// known, so the order of sections does not matter. Warnings (see [`parse_with`]) are dropped.
 pub fn parse(text: &str) -> Result<Model, FllError> {
+    parse_with(text, Compat::Fuzzylite7).map(|p| p.model)
+}
+
+/// An engine read from FLL, with what fuzzylite would accept but a user should hear about.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parsed {
+    pub model: Model,
+    /// One line per oddity, e.g. a term name defined twice in a variable (as fuzzylite, rules
+    /// then use the first term of that name).
+    pub warnings: Vec<String>,
+}
+
+/// Reads FLL text as the fuzzylite that `compat` names would: the only reading difference is the
+/// resolution of an integral defuzzifier written without one (100 in fuzzylite 7, 1000 in
+/// pyfuzzylite 8). Also returns warnings.
+pub fn parse_with(text: &str, compat: Compat) -> Result<Parsed, FllError> {
     let mut model = Model { name: String::new(), description: String::new(), inputs: vec![], outputs: vec![], blocks: vec![] };
     let mut section = Section::None;
     let mut rules: Vec<(usize, usize, String)> = Vec::new();
@@ -284,7 +301,7 @@ pub fn parse(text: &str) -> Result<Model, FllError> {
                 let v = &mut model.outputs[o];
                 match key {
                     "aggregation" | "accumulation" => v.aggregation = parse_snorm(value, line)?,
-                    "defuzzifier" => v.defuzzifier = parse_defuzzifier(value, line)?,
+                    "defuzzifier" => v.defuzzifier = parse_defuzzifier(value, line, compat.default_resolution())?,
                     "default" => v.default_value = parse_num(value, line, "default")?,
                     "lock-previous" | "lock-valid" => v.lock_previous = parse_bool(value, line)?,
                     _ => {
@@ -316,7 +333,8 @@ pub fn parse(text: &str) -> Result<Model, FllError> {
         model.blocks[b].rules.push(rule);
     }
     model.validate().map_err(|m| FllError { line: 0, message: m })?;
-    Ok(model)
+    let warnings = model.duplicate_terms();
+    Ok(Parsed { model, warnings })
 }
 
 fn resolve_functions(model: &mut Model, functions: &[(usize, VarRef, usize)]) -> Result<(), FllError> {

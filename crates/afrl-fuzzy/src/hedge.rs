@@ -41,6 +41,21 @@ impl Hedge {
         }
     }
 
+    /// The hedge as `compat` computes it (pyfuzzylite 8 compares with 0.5 exactly; both
+    /// sides meet at 0.5, so this changes results by rounding only).
+    #[inline]
+    pub fn apply_with(self, x: f64, compat: crate::Compat) -> f64 {
+        match (compat, self) {
+            (crate::Compat::Pyfuzzylite8, Hedge::Extremely) => {
+                if x <= 0.5 { 2.0 * x * x } else { 1.0 - 2.0 * (1.0 - x) * (1.0 - x) }
+            }
+            (crate::Compat::Pyfuzzylite8, Hedge::Seldom) => {
+                if x <= 0.5 { (0.5 * x).sqrt() } else { 1.0 - (0.5 * (1.0 - x)).sqrt() }
+            }
+            _ => self.apply(x),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Hedge::Not => "not",

@@ -24,12 +24,20 @@ pub mod rule;
 pub mod term;
 
 pub use batch::Batch;
-pub use engine::Engine;
+pub use engine::{Compat, Engine};
 pub use fll::FllError;
 pub use model::Model;
 
-/// Parses FLL text and builds an engine ready to evaluate.
+/// Parses FLL text and builds an engine ready to evaluate, following C++ fuzzylite 7.
 pub fn engine_from_fll(text: &str) -> Result<Engine, FllError> {
     let model = fll::parse(text)?;
     Engine::new(model).map_err(|message| FllError { line: 0, message })
+}
+
+/// Parses FLL text as the fuzzylite that `compat` names reads it and builds an engine that
+/// follows it; also returns the reader's warnings (e.g. duplicate term names).
+pub fn engine_from_fll_with(text: &str, compat: Compat) -> Result<(Engine, Vec<String>), FllError> {
+    let parsed = fll::parse_with(text, compat)?;
+    let engine = Engine::with_compat(parsed.model, compat).map_err(|message| FllError { line: 0, message })?;
+    Ok((engine, parsed.warnings))
 }

@@ -240,6 +240,24 @@ impl Model {
         }
     }
 
+    /// One warning per term name that a variable defines more than once. Such engines are
+    /// accepted, as fuzzylite accepts them (MATLAB conversions produce them): rules refer to the
+    /// first term of that name, the later ones are never activated by a rule.
+    pub fn duplicate_terms(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        for v in self.inputs.iter().chain(self.outputs.iter().map(|o| &o.variable)) {
+            for (i, t) in v.terms.iter().enumerate() {
+                if v.terms[..i].iter().any(|u| u.name == t.name) {
+                    warnings.push(format!(
+                        "term <{}> is defined twice in variable <{}>; rules use the first one",
+                        t.name, v.name
+                    ));
+                }
+            }
+        }
+        warnings
+    }
+
     /// Checks what evaluation relies on, so that `Engine::process` cannot fail later.
     pub fn validate(&self) -> Result<(), String> {
         let mut names: Vec<&str> = Vec::new();
@@ -248,13 +266,6 @@ impl Model {
                 return Err(format!("variable <{n}> is defined twice"));
             }
             names.push(n);
-        }
-        for v in self.inputs.iter().chain(self.outputs.iter().map(|o| &o.variable)) {
-            for (i, t) in v.terms.iter().enumerate() {
-                if v.terms[..i].iter().any(|u| u.name == t.name) {
-                    return Err(format!("term <{}> is defined twice in variable <{}>", t.name, v.name));
-                }
-            }
         }
         for o in &self.outputs {
             if let Some(r) = o.defuzzifier.and_then(|d| d.resolution()) {

@@ -1,6 +1,17 @@
 //! T-norms (conjunction, implication) and S-norms (disjunction, aggregation) by fuzzylite's names.
 
 use crate::ops;
+use crate::Compat;
+
+/// numpy's `minimum`/`maximum`: NaN in, NaN out (fuzzylite 7's `Op::min`/`max` ignore NaN).
+#[inline(always)]
+fn np_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() { f64::NAN } else if a < b { a } else { b }
+}
+#[inline(always)]
+fn np_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() { f64::NAN } else if a > b { a } else { b }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TNorm {
@@ -68,6 +79,35 @@ impl TNorm {
         }
     }
 
+    /// The norm as `compat` computes it.
+    #[inline]
+    pub fn compute_with(self, a: f64, b: f64, compat: Compat) -> f64 {
+        match compat {
+            Compat::Fuzzylite7 => self.compute(a, b),
+            Compat::Pyfuzzylite8 => self.compute_exact(a, b),
+        }
+    }
+
+    /// pyfuzzylite 8: exact comparisons, NaN-propagating minimum and maximum.
+    #[inline]
+    pub fn compute_exact(self, a: f64, b: f64) -> f64 {
+        match self {
+            TNorm::Minimum => np_min(a, b),
+            TNorm::AlgebraicProduct => a * b,
+            TNorm::BoundedDifference => np_max(0.0, a + b - 1.0),
+            TNorm::DrasticProduct => {
+                if np_max(a, b) == 1.0 { np_min(a, b) } else { 0.0 }
+            }
+            TNorm::EinsteinProduct => (a * b) / (2.0 - (a + b - a * b)),
+            TNorm::HamacherProduct => {
+                if a + b != 0.0 { (a * b) / (a + b - a * b) } else { 0.0 }
+            }
+            TNorm::NilpotentMinimum => {
+                if a + b > 1.0 { np_min(a, b) } else { 0.0 }
+            }
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             TNorm::Minimum => "Minimum",
@@ -126,6 +166,37 @@ impl SNorm {
                 } else {
                     1.0
                 }
+            }
+            SNorm::UnboundedSum => a + b,
+        }
+    }
+
+    /// The norm as `compat` computes it.
+    #[inline]
+    pub fn compute_with(self, a: f64, b: f64, compat: Compat) -> f64 {
+        match compat {
+            Compat::Fuzzylite7 => self.compute(a, b),
+            Compat::Pyfuzzylite8 => self.compute_exact(a, b),
+        }
+    }
+
+    /// pyfuzzylite 8: exact comparisons, NaN-propagating minimum and maximum.
+    #[inline]
+    pub fn compute_exact(self, a: f64, b: f64) -> f64 {
+        match self {
+            SNorm::Maximum => np_max(a, b),
+            SNorm::AlgebraicSum => a + b - a * b,
+            SNorm::BoundedSum => np_min(1.0, a + b),
+            SNorm::NormalizedSum => (a + b) / np_max(1.0, a + b),
+            SNorm::DrasticSum => {
+                if np_min(a, b) == 0.0 { np_max(a, b) } else { 1.0 }
+            }
+            SNorm::EinsteinSum => (a + b) / (1.0 + a * b),
+            SNorm::HamacherSum => {
+                if a * b != 1.0 { (a + b - 2.0 * a * b) / (1.0 - a * b) } else { 1.0 }
+            }
+            SNorm::NilpotentMaximum => {
+                if a + b < 1.0 { np_max(a, b) } else { 1.0 }
             }
             SNorm::UnboundedSum => a + b,
         }

@@ -2,6 +2,7 @@
 
 use crate::expr::Expr;
 use crate::ops::{self, is_eq, is_ge, is_gt, is_le, is_lt};
+use crate::Compat;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -27,6 +28,12 @@ pub enum Shape {
     /// Coefficients of the input variables in order, optionally followed by a constant.
     Linear { coefficients: Vec<f64> },
     Function { expr: Expr },
+    /// Height from `start` on, in the direction of `direction` (`inf` or `-inf`), 0 elsewhere.
+    Binary { start: f64, direction: f64 },
+    /// Quarter circle from 0 at `start` to 1 at `end`, then 1 beyond `end` (fuzzylite's Arc).
+    Arc { start: f64, end: f64 },
+    /// Half ellipse over [start, end] (either order), 1 at the middle, 0 outside.
+    SemiEllipse { start: f64, end: f64 },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +53,27 @@ pub struct Ctx<'a> {
 
 impl Ctx<'_> {
     pub const EMPTY: Ctx<'static> = Ctx { inputs: &[], outputs: &[] };
+}
+
+#[inline(always)]
+fn cmp_eq<const EXACT: bool>(a: f64, b: f64) -> bool {
+    if EXACT { a == b } else { is_eq(a, b) }
+}
+#[inline(always)]
+fn cmp_lt<const EXACT: bool>(a: f64, b: f64) -> bool {
+    if EXACT { a < b } else { is_lt(a, b) }
+}
+#[inline(always)]
+fn cmp_le<const EXACT: bool>(a: f64, b: f64) -> bool {
+    if EXACT { a <= b } else { is_le(a, b) }
+}
+#[inline(always)]
+fn cmp_gt<const EXACT: bool>(a: f64, b: f64) -> bool {
+    if EXACT { a > b } else { is_gt(a, b) }
+}
+#[inline(always)]
+fn cmp_ge<const EXACT: bool>(a: f64, b: f64) -> bool {
+    if EXACT { a >= b } else { is_ge(a, b) }
 }
 
 #[inline]
@@ -77,6 +105,9 @@ impl Shape {
             Shape::Constant { .. } => "Constant",
             Shape::Linear { .. } => "Linear",
             Shape::Function { .. } => "Function",
+            Shape::Binary { .. } => "Binary",
+            Shape::Arc { .. } => "Arc",
+            Shape::SemiEllipse { .. } => "SemiEllipse",
         }
     }
 
@@ -118,6 +149,9 @@ impl Shape {
             "Sigmoid" => (Shape::Sigmoid { inflection: 0.0, slope: 0.0 }, fixed(2)?),
             "SShape" => (Shape::SShape { start: 0.0, end: 0.0 }, fixed(2)?),
             "ZShape" => (Shape::ZShape { start: 0.0, end: 0.0 }, fixed(2)?),
+            "Binary" => (Shape::Binary { start: 0.0, direction: 0.0 }, fixed(2)?),
+            "Arc" => (Shape::Arc { start: 0.0, end: 0.0 }, fixed(2)?),
+            "SemiEllipse" => (Shape::SemiEllipse { start: 0.0, end: 0.0 }, fixed(2)?),
             "Constant" => {
                 if p.len() != 1 {
                     return Err(format!("term <Constant> takes 1 parameter, found {}", p.len()));
@@ -146,7 +180,10 @@ impl Shape {
             Shape::Rectangle { start, end }
             | Shape::Ramp { start, end }
             | Shape::SShape { start, end }
-            | Shape::ZShape { start, end } => (*start, *end) = (v(0), v(1)),
+            | Shape::ZShape { start, end }
+            | Shape::Arc { start, end }
+            | Shape::SemiEllipse { start, end } => (*start, *end) = (v(0), v(1)),
+            Shape::Binary { start, direction } => (*start, *direction) = (v(0), v(1)),
             Shape::Bell { center, width, slope } => (*center, *width, *slope) = (v(0), v(1), v(2)),
             Shape::Cosine { center, width } | Shape::Spike { center, width } => (*center, *width) = (v(0), v(1)),
             Shape::Gaussian { mean, sd } => (*mean, *sd) = (v(0), v(1)),
@@ -173,7 +210,10 @@ impl Shape {
             Shape::Rectangle { start, end }
             | Shape::Ramp { start, end }
             | Shape::SShape { start, end }
-            | Shape::ZShape { start, end } => vec![*start, *end],
+            | Shape::ZShape { start, end }
+            | Shape::Arc { start, end }
+            | Shape::SemiEllipse { start, end } => vec![*start, *end],
+            Shape::Binary { start, direction } => vec![*start, *direction],
             Shape::Discrete { xy } => xy.iter().flat_map(|&(x, y)| [x, y]).collect(),
             Shape::Bell { center, width, slope } => vec![*center, *width, *slope],
             Shape::Cosine { center, width } | Shape::Spike { center, width } => vec![*center, *width],
@@ -193,7 +233,12 @@ impl Shape {
     pub fn is_monotonic(&self) -> bool {
         matches!(
             self,
-            Shape::Concave { .. } | Shape::Ramp { .. } | Shape::Sigmoid { .. } | Shape::SShape { .. } | Shape::ZShape { .. }
+            Shape::Concave { .. }
+                | Shape::Ramp { .. }
+                | Shape::Sigmoid { .. }
+                | Shape::SShape { .. }
+                | Shape::ZShape { .. }
+                | Shape::Arc { .. }
         )
     }
 
@@ -206,9 +251,16 @@ impl Shape {
         }
     }
 
-    /// Membership without height, which the caller applies.
+    /// Membership without height, which the caller applies. `EXACT` selects pyfuzzylite 8's
+    /// exact comparisons (and its few other conventions, noted where they apply) instead of
+    /// fuzzylite 7's tolerance of 1e-6.
     #[inline]
-    fn unit(&self, x: f64, ctx: Ctx) -> f64 {
+    fn unit<const EXACT: bool>(&self, x: f64, ctx: Ctx) -> f64 {
+        let is_eq = cmp_eq::<EXACT>;
+        let is_lt = cmp_lt::<EXACT>;
+        let is_le = cmp_le::<EXACT>;
+        let is_gt = cmp_gt::<EXACT>;
+        let is_ge = cmp_ge::<EXACT>;
         match *self {
             Shape::Triangle { a, b, c } => {
                 if is_lt(x, a) || is_gt(x, c) {
@@ -239,9 +291,11 @@ impl Shape {
                 }
             }
             Shape::Rectangle { start, end } => {
+                // pyfuzzylite 8 accepts the ends in either order.
+                let (start, end) = if EXACT && start > end { (end, start) } else { (start, end) };
                 if is_ge(x, start) && is_le(x, end) { 1.0 } else { 0.0 }
             }
-            Shape::Discrete { ref xy } => discrete(xy, x),
+            Shape::Discrete { ref xy } => discrete::<EXACT>(xy, x),
             Shape::Bell { center, width, slope } => 1.0 / (1.0 + ((x - center) / width).abs().powf(2.0 * slope)),
             Shape::Cosine { center, width } => {
                 if is_lt(x, center - 0.5 * width) || is_gt(x, center + 0.5 * width) {
@@ -256,7 +310,7 @@ impl Shape {
                 let b = if is_gt(x, mean_b) { (-(x - mean_b) * (x - mean_b) / (2.0 * sd_b * sd_b)).exp() } else { 1.0 };
                 a * b
             }
-            Shape::PiShape { bl, tl, tr, br } => s_curve(x, bl, tl) * z_curve(x, tr, br),
+            Shape::PiShape { bl, tl, tr, br } => s_curve::<EXACT>(x, bl, tl) * z_curve::<EXACT>(x, tr, br),
             Shape::SigmoidDifference { left, rising, falling, right } => {
                 (logistic(rising, x, left) - logistic(falling, x, right)).abs()
             }
@@ -265,6 +319,16 @@ impl Shape {
             }
             Shape::Spike { center, width } => (-(10.0 / width * (x - center)).abs()).exp(),
             Shape::Concave { inflection, end } => {
+                if EXACT {
+                    // pyfuzzylite 8: with inflection = end, x > end takes the decreasing side (0).
+                    if inflection <= end && x < end {
+                        return (end - inflection) / (2.0 * end - inflection - x);
+                    }
+                    if inflection >= end && x > end {
+                        return (inflection - end) / (inflection - 2.0 * end + x);
+                    }
+                    return 1.0;
+                }
                 if is_le(inflection, end) {
                     if is_lt(x, end) {
                         return (end - inflection) / (2.0 * end - inflection - x);
@@ -276,7 +340,8 @@ impl Shape {
             }
             Shape::Ramp { start, end } => {
                 if is_eq(start, end) {
-                    0.0
+                    // pyfuzzylite 8 answers NaN for a ramp that neither rises nor falls.
+                    if EXACT { f64::NAN } else { 0.0 }
                 } else if is_lt(start, end) {
                     if is_le(x, start) {
                         0.0
@@ -294,23 +359,56 @@ impl Shape {
                 }
             }
             Shape::Sigmoid { inflection, slope } => logistic(slope, x, inflection),
-            Shape::SShape { start, end } => s_curve(x, start, end),
-            Shape::ZShape { start, end } => z_curve(x, start, end),
+            Shape::SShape { start, end } => s_curve::<EXACT>(x, start, end),
+            Shape::ZShape { start, end } => z_curve::<EXACT>(x, start, end),
             Shape::Constant { value } => value,
             Shape::Linear { ref coefficients } => linear(coefficients, ctx.inputs),
             Shape::Function { ref expr } => expr.eval(x, ctx.inputs, ctx.outputs),
+            Shape::Binary { start, direction } => {
+                if (direction > start && is_ge(x, start)) || (direction < start && is_le(x, start)) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Shape::Arc { start, end } => {
+                // Circle of radius |end - start| centred at `end`.
+                let r = end - start;
+                let rising = start < end && is_ge(x, start) && is_le(x, end);
+                let falling = start > end && is_ge(x, end) && is_le(x, start);
+                if rising || falling {
+                    // The tolerance admits x just outside [start, end]; keep the root real there.
+                    let q = r * r - (x - end) * (x - end);
+                    (if EXACT { q } else { q.max(0.0) }).sqrt() / r.abs()
+                } else if (start < end && is_gt(x, end)) || (start > end && is_lt(x, end)) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Shape::SemiEllipse { start, end } => {
+                let (s, e) = if start <= end { (start, end) } else { (end, start) };
+                let r = (e - s) / 2.0;
+                let c = s + r;
+                if is_ge(x, s) && is_le(x, e) {
+                    let q = r * r - (x - c) * (x - c);
+                    (if EXACT { q } else { q.max(0.0) }).sqrt() / r
+                } else {
+                    0.0
+                }
+            }
         }
     }
 }
 
 /// The smooth step from 0 at `start` to 1 at `end` (SShape; PiShape's rising side).
 #[inline]
-fn s_curve(x: f64, start: f64, end: f64) -> f64 {
-    if is_le(x, start) {
+fn s_curve<const EXACT: bool>(x: f64, start: f64, end: f64) -> f64 {
+    if cmp_le::<EXACT>(x, start) {
         0.0
-    } else if is_le(x, 0.5 * (start + end)) {
+    } else if cmp_le::<EXACT>(x, 0.5 * (start + end)) {
         2.0 * ((x - start) / (end - start)).powi(2)
-    } else if is_lt(x, end) {
+    } else if cmp_lt::<EXACT>(x, end) {
         1.0 - 2.0 * ((x - end) / (end - start)).powi(2)
     } else {
         1.0
@@ -319,19 +417,20 @@ fn s_curve(x: f64, start: f64, end: f64) -> f64 {
 
 /// The smooth step from 1 at `start` to 0 at `end` (ZShape; PiShape's falling side).
 #[inline]
-fn z_curve(x: f64, start: f64, end: f64) -> f64 {
-    if is_le(x, start) {
+fn z_curve<const EXACT: bool>(x: f64, start: f64, end: f64) -> f64 {
+    if cmp_le::<EXACT>(x, start) {
         1.0
-    } else if is_le(x, 0.5 * (start + end)) {
+    } else if cmp_le::<EXACT>(x, 0.5 * (start + end)) {
         1.0 - 2.0 * ((x - start) / (end - start)).powi(2)
-    } else if is_lt(x, end) {
+    } else if cmp_lt::<EXACT>(x, end) {
         2.0 * ((x - end) / (end - start)).powi(2)
     } else {
         0.0
     }
 }
 
-fn discrete(xy: &[(f64, f64)], x: f64) -> f64 {
+fn discrete<const EXACT: bool>(xy: &[(f64, f64)], x: f64) -> f64 {
+    let (is_le, is_ge, is_eq) = (cmp_le::<EXACT>, cmp_ge::<EXACT>, cmp_eq::<EXACT>);
     let (first, last) = match (xy.first(), xy.last()) {
         (Some(f), Some(l)) => (*f, *l),
         _ => return f64::NAN,
@@ -368,15 +467,30 @@ impl Term {
         Term { name: name.into(), shape, height: 1.0 }
     }
 
+    /// Membership of `x` with fuzzylite 7's comparisons (tolerance 1e-6).
     #[inline]
     pub fn membership(&self, x: f64, ctx: Ctx) -> f64 {
+        self.membership_of::<false>(x, ctx)
+    }
+
+    /// Membership of `x` under the conventions of `compat`.
+    #[inline]
+    pub fn membership_with(&self, x: f64, ctx: Ctx, compat: Compat) -> f64 {
+        match compat {
+            Compat::Fuzzylite7 => self.membership_of::<false>(x, ctx),
+            Compat::Pyfuzzylite8 => self.membership_of::<true>(x, ctx),
+        }
+    }
+
+    #[inline]
+    fn membership_of<const EXACT: bool>(&self, x: f64, ctx: Ctx) -> f64 {
         match self.shape {
-            Shape::Constant { .. } | Shape::Linear { .. } | Shape::Function { .. } => self.shape.unit(x, ctx),
+            Shape::Constant { .. } | Shape::Linear { .. } | Shape::Function { .. } => self.shape.unit::<EXACT>(x, ctx),
             _ => {
                 if x.is_nan() {
                     return f64::NAN;
                 }
-                self.height * self.shape.unit(x, ctx)
+                self.height * self.shape.unit::<EXACT>(x, ctx)
             }
         }
     }
@@ -386,6 +500,11 @@ impl Term {
     /// terms answer their membership of `w`, which makes Constant/Linear/Function consequents
     /// work under Tsukamoto too.
     pub fn tsukamoto(&self, w: f64, ctx: Ctx) -> f64 {
+        self.tsukamoto_with(w, ctx, Compat::Fuzzylite7)
+    }
+
+    /// [`Term::tsukamoto`], with non-monotonic terms evaluated under the conventions of `compat`.
+    pub fn tsukamoto_with(&self, w: f64, ctx: Ctx, compat: Compat) -> f64 {
         let h = self.height;
         match self.shape {
             Shape::Ramp { start, end } => start + (end - start) * w / h,
@@ -405,7 +524,14 @@ impl Term {
                 }
             }
             Shape::Concave { inflection, end } => h * (inflection - end) / w + 2.0 * end - inflection,
-            _ => self.membership(w, ctx),
+            Shape::Arc { start, end } => {
+                // Inverse of h·sqrt(r² − (x − end)²)/|r| on the side between start and end.
+                let r = end - start;
+                let side = if start < end { -1.0 } else { 1.0 };
+                let k = w * r / h;
+                end + side * (r * r - k * k).sqrt()
+            }
+            _ => self.membership_with(w, ctx, compat),
         }
     }
 }

@@ -88,7 +88,6 @@ fn errors_name_line_and_reason() {
             "needs an aggregation for Centroid",
         ),
         ("InputVariable: a\nInputVariable: a\n", "variable <a> is defined twice"),
-        ("InputVariable: a\n  term: t Ramp 0 1\n  term: t Ramp 1 0\n", "term <t> is defined twice"),
     ];
     for (text, expected) in cases {
         let got = error_of(text);
@@ -120,4 +119,73 @@ fn comments_blank_lines_and_legacy_keys_are_accepted() {
     assert_eq!(m.name, "e");
     assert!(m.outputs[0].lock_previous);
     assert_eq!(m.outputs[0].defuzzifier.and_then(|d| d.resolution()), Some(100));
+}
+
+/// fuzzylite loads a variable that defines a term name twice (MATLAB conversions do, e.g.
+/// takagi-sugeno/matlab/juggler) and its rules use the first term of that name; afrl does the
+/// same and reports a warning.
+#[test]
+fn duplicate_term_names_load_with_a_warning_and_use_the_first() {
+    let text = "InputVariable: a\n  range: 0 1\n  term: t Ramp 0 1\n  term: t Ramp 1 0\n\
+                OutputVariable: o\n  range: 0 1\n  defuzzifier: WeightedAverage TakagiSugeno\n  default: nan\n\
+                  term: c Constant 2\n  term: c Constant 5\n\
+                RuleBlock: r\n  activation: General\n  rule: if a is t then o is c\n";
+    let parsed = afrl_fuzzy::fll::parse_with(text, afrl_fuzzy::Compat::Fuzzylite7).unwrap();
+    assert_eq!(parsed.warnings.len(), 2, "{:?}", parsed.warnings);
+    assert!(parsed.warnings[0].contains("term <t> is defined twice in variable <a>"), "{:?}", parsed.warnings);
+    assert!(parsed.warnings[1].contains("term <c> is defined twice in variable <o>"), "{:?}", parsed.warnings);
+    let mut engine = afrl_fuzzy::Engine::new(parsed.model).unwrap();
+    let mut out = [0.0];
+    // The first t (rising ramp) at 0.25 fires with 0.25; the first c answers 2.
+    engine.evaluate(&[0.25], &mut out);
+    assert_eq!(out[0], 2.0);
+    engine.evaluate(&[0.0], &mut out);
+    assert!(out[0].is_nan(), "the rising ramp is 0 at 0, so nothing fires");
+    // Writing keeps both terms, so the file reads back the same.
+    let written = afrl_fuzzy::fll::write(engine.model());
+    assert_eq!(written.matches("term: t Ramp").count(), 2, "{written}");
+    assert_eq!(afrl_fuzzy::fll::write(&parse(&written).unwrap()), written);
+}
+
+#[test]
+fn new_terms_read_write_and_evaluate() {
+    let text = "InputVariable: a\n  range: -1 3\n  term: up Binary 1 inf\n  term: down Binary 1 -inf 0.5\n\
+                  term: arc Arc 0 2\n  term: back Arc 2 0\n  term: half SemiEllipse 2 0 0.8\n";
+    let m = parse(text).unwrap();
+    let written = afrl_fuzzy::fll::write(&m);
+    assert!(written.contains("term: up Binary 1.000 inf"), "{written}");
+    assert!(written.contains("term: down Binary 1.000 -inf 0.5"), "{written}");
+    assert!(written.contains("term: arc Arc 0.000 2.000"), "{written}");
+    assert!(written.contains("term: half SemiEllipse 2.000 0.000 0.8"), "{written}");
+    assert_eq!(parse(&written).unwrap(), m);
+    let mu = |t: usize, x: f64| m.inputs[0].terms[t].membership(x, afrl_fuzzy::term::Ctx::EMPTY);
+    assert_eq!((mu(0, 0.5), mu(0, 1.0), mu(0, 2.0)), (0.0, 1.0, 1.0));
+    assert_eq!((mu(1, 0.5), mu(1, 1.0), mu(1, 2.0)), (0.5, 0.5, 0.0));
+    // Arc 0 2: circle of radius 2 around 2, so sqrt(4 - 1)/2 at x = 1; 1 beyond the end.
+    assert!((mu(2, 1.0) - 3f64.sqrt() / 2.0).abs() < 1e-15);
+    assert_eq!((mu(2, -0.5), mu(2, 0.0), mu(2, 2.5)), (0.0, 0.0, 1.0));
+    assert!((mu(3, 1.0) - 3f64.sqrt() / 2.0).abs() < 1e-15);
+    assert_eq!((mu(3, -0.5), mu(3, 2.5)), (1.0, 0.0));
+    // SemiEllipse over [0, 2] (ends in either order), height 0.8: 0.8 at the middle.
+    assert!((mu(4, 1.0) - 0.8).abs() < 1e-15);
+    assert!((mu(4, 0.5) - 0.8 * 0.75f64.sqrt()).abs() < 1e-15);
+    assert_eq!((mu(4, -0.1), mu(4, 2.1)), (0.0, 0.0));
+    for bad in ["Binary 1", "Arc 0 1 1 1", "SemiEllipse"] {
+        assert!(parse(&format!("InputVariable: a\n  term: t {bad}\n")).is_err(), "{bad}");
+    }
+}
+
+/// An Arc is monotonic, so Tsukamoto inverts it.
+#[test]
+fn arc_is_inverted_by_tsukamoto() {
+    for (start, end) in [(0.0, 2.0), (2.0, 0.0), (-1.0, 3.0)] {
+        let (shape, _) = afrl_fuzzy::term::Shape::from_params("Arc", &[start, end, 0.9]).unwrap();
+        let term = afrl_fuzzy::term::Term { name: "a".into(), shape, height: 0.9 };
+        assert!(term.shape.is_monotonic());
+        for w in [0.1, 0.45, 0.8] {
+            let z = term.tsukamoto(w, afrl_fuzzy::term::Ctx::EMPTY);
+            let back = term.membership(z, afrl_fuzzy::term::Ctx::EMPTY);
+            assert!((back - w).abs() < 1e-12, "Arc {start} {end}: w {w} -> z {z} -> {back}");
+        }
+    }
 }

@@ -16,7 +16,7 @@ const TOKENS: &[&str] = &[
     "Engine:", "InputVariable:", "OutputVariable:", "RuleBlock:", "term:", "rule:", "range:", "enabled:",
     "lock-range:", "aggregation:", "defuzzifier:", "default:", "lock-previous:", "activation:",
     "conjunction:", "disjunction:", "implication:", "description:", "if", "then", "is", "and", "or",
-    "with", "not", "very", "any", "somewhat", "(", ")", "Triangle", "Trapezoid", "Discrete",
+    "with", "not", "very", "any", "somewhat", "(", ")", "Triangle", "Trapezoid", "Discrete", "Binary", "Arc", "SemiEllipse",
     "Function", "Linear", "Constant", "Centroid", "Bisector", "WeightedAverage", "Highest", "First",
     "Threshold", "Maximum", "Minimum", "none", "nan", "inf", "-inf", "0", "-1", "1e308", "1e-320",
     "99999999999", "1000000", "0.5", "x", "sin(", "^", "/", ",", "#", ":", "\n", "true", "false",
