@@ -15,12 +15,15 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct ReportArgs {
-    /// Report file (TOML): [[policy]], [[table]], [[frames]], [fuzzy], [ablation]; see configs/report.toml.
+    /// Report file (TOML): [[policy]], [[table]], [[frames]], [fuzzy], [ablation]; paths relative to it; see configs/reports/project.toml.
     #[arg(long)]
     config: PathBuf,
     /// Folder for REPORT.md and its PNGs.
+    #[arg(long, required_unless_present = "check")]
+    out: Option<PathBuf>,
+    /// Only check the report file (its policies, configs and FLL files exist), then exit.
     #[arg(long)]
-    out: PathBuf,
+    check: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -98,6 +101,17 @@ struct Frames {
     seconds: f64,
     #[serde(default)]
     gif: bool,
+    #[serde(default = "frame_width")]
+    width: usize,
+    #[serde(default = "frame_height")]
+    height: usize,
+}
+
+fn frame_width() -> usize {
+    480
+}
+fn frame_height() -> usize {
+    360
 }
 
 fn frame_seconds() -> f64 {
@@ -140,7 +154,23 @@ fn afrl(args: &[&str]) -> Result<String> {
 
 pub fn run(a: ReportArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.config).with_context(|| format!("reading {}", a.config.display()))?;
-    let f: ReportFile = toml::from_str(&text).map_err(|e| anyhow::anyhow!("report file {}: {}", a.config.display(), e.to_string().trim_end()))?;
+    let mut f: ReportFile = toml::from_str(&text).map_err(|e| anyhow::anyhow!("report file {}: {}", a.config.display(), e.to_string().trim_end()))?;
+    // Paths are relative to the report file, as in pipeline files.
+    let base = a.config.parent().unwrap_or(std::path::Path::new(".")).to_path_buf();
+    let rel = |p: &mut PathBuf| {
+        if p.is_relative() {
+            *p = base.join(&*p);
+        }
+    };
+    for p in f.policy.iter_mut() {
+        rel(&mut p.path);
+        p.scalars.as_mut().map(rel);
+        p.config.as_mut().map(rel);
+    }
+    f.fuzzy.iter_mut().flat_map(|z| z.files.iter_mut()).for_each(rel);
+    if let Some(ab) = f.ablation.as_mut() {
+        rel(&mut ab.dir);
+    }
     let policies: BTreeMap<&str, &PolicyEntry> = f.policy.iter().map(|p| (p.name.as_str(), p)).collect();
     for p in &f.policy {
         if !p.path.is_file() {
@@ -157,18 +187,29 @@ pub fn run(a: ReportArgs) -> Result<()> {
             conditions(c)?;
         }
     }
-    std::fs::create_dir_all(&a.out)?;
+    for p in f.policy.iter().filter_map(|p| p.config.as_ref()).chain(f.fuzzy.iter().flat_map(|z| z.files.iter())) {
+        if !p.is_file() {
+            bail!("{} does not exist", p.display());
+        }
+    }
+    if a.check {
+        println!("{}: {} policies, {} tables, valid", a.config.display(), f.policy.len(), f.table.len());
+        return Ok(());
+    }
+    let out = a.out.clone().expect("clap requires --out without --check");
+    let out_dir = out;
+    std::fs::create_dir_all(&out_dir)?;
     let machine = crate::train::machine_description();
     let mut md = String::new();
     writeln!(md, "# {}\n", f.title)?;
-    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; what the paper reports is quoted after each table and labelled as the paper's.\n", a.config.display(), a.out.display())?;
+    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; what the paper reports is quoted after each table and labelled as the paper's.\n", a.config.display(), out_dir.display())?;
     writeln!(md, "## Policies\n\n| name | file | how it was trained |\n|---|---|---|")?;
     for p in &f.policy {
         writeln!(md, "| {} | `{}` | {} |", p.name, p.path.display(), p.trained)?;
     }
 
     // Success-rate tables.
-    let cache_path = a.out.join("eval-cache.json");
+    let cache_path = out_dir.join("eval-cache.json");
     let mut cache: BTreeMap<String, serde_json::Value> = std::fs::read_to_string(&cache_path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_default();
     let e = &f.eval;
     for t in &f.table {
@@ -224,7 +265,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
                 let file = format!("curve-{}-{}.png", slug(&p.name), slug(scalar));
                 let smooth = crate::curves::moving_average(&pts, 25);
                 let title = format!("{}: {what}", p.name);
-                afrl_plot::line_chart(&a.out.join(&file), &afrl_plot::Chart::new(&title, "iteration", scalar), &[afrl_plot::Series { label: format!("{scalar} (25-it. mean)"), points: smooth }])?;
+                afrl_plot::line_chart(&out_dir.join(&file), &afrl_plot::Chart::new(&title, "iteration", scalar), &[afrl_plot::Series { label: format!("{scalar} (25-it. mean)"), points: smooth }])?;
                 writeln!(md, "![{title}]({file})\n\n{title}; from `{}` ({}).\n", path.display(), p.trained)?;
             }
         }
@@ -237,7 +278,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
             Ok(text) => {
                 for png in ["figure9-iterations.png", "figure9-wall-time.png", "convergence.png"] {
                     if ab.dir.join(png).is_file() {
-                        std::fs::copy(ab.dir.join(png), a.out.join(format!("ablation-{png}")))?;
+                        std::fs::copy(ab.dir.join(png), out_dir.join(format!("ablation-{png}")))?;
                     }
                 }
                 let text = text.replace("](figure9", "](ablation-figure9").replace("](convergence", "](ablation-convergence");
@@ -253,13 +294,13 @@ pub fn run(a: ReportArgs) -> Result<()> {
         writeln!(md, "\n## Fuzzy controllers: membership functions\n")?;
         for fll in &fz.files {
             let stem = fll.file_stem().map_or("engine".into(), |s| s.to_string_lossy().into_owned());
-            let dir = a.out.join(format!("fuzzy-{}", slug(&stem)));
+            let dir = out_dir.join(format!("fuzzy-{}", slug(&stem)));
             afrl(&["fuzzy", "plot", "--fll", &fll.display().to_string(), "--out", &dir.display().to_string()])?;
             writeln!(md, "`afrl fuzzy plot --fll {}`:\n", fll.display())?;
             let mut pngs: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "png")).collect();
             pngs.sort();
             for png in pngs {
-                let rel = png.strip_prefix(&a.out).unwrap_or(&png).display().to_string();
+                let rel = png.strip_prefix(&out_dir).unwrap_or(&png).display().to_string();
                 writeln!(md, "![{rel}]({rel})")?;
             }
             md.push('\n');
@@ -273,14 +314,14 @@ pub fn run(a: ReportArgs) -> Result<()> {
             let p = policies.get(fr.policy.as_str()).with_context(|| format!("frames: no policy named `{}`", fr.policy))?;
             let ext = if fr.gif { "gif" } else { "png" };
             let file = format!("robot-{}-{}.{ext}", slug(&fr.policy), slug(&fr.terrain));
-            let args = ["render", "--policy", &p.path.display().to_string(), "--terrain", &fr.terrain, "--seconds", &fr.seconds.to_string(), "--out", &a.out.join(&file).display().to_string()];
+            let args = ["render", "--policy", &p.path.display().to_string(), "--terrain", &fr.terrain, "--seconds", &fr.seconds.to_string(), "--width", &fr.width.to_string(), "--height", &fr.height.to_string(), "--out", &out_dir.join(&file).display().to_string()];
             match afrl(&args) {
                 Ok(_) => writeln!(md, "![{} on {}]({file})\n\n{} on `{}`, {} s at 0.5 m/s: `afrl {}`.\n", fr.policy, fr.terrain, fr.policy, fr.terrain, fr.seconds, args.join(" "))?,
                 Err(e) => writeln!(md, "(No picture of {} on {}: {e})\n", fr.policy, fr.terrain)?,
             }
         }
     }
-    std::fs::write(a.out.join("REPORT.md"), md)?;
-    println!("wrote {}", a.out.join("REPORT.md").display());
+    std::fs::write(out_dir.join("REPORT.md"), md)?;
+    println!("wrote {}", out_dir.join("REPORT.md").display());
     Ok(())
 }

@@ -116,6 +116,8 @@ fn config_errors_name_the_key() {
                 afrl(&["pipeline", "--check", "--pipeline", f.to_str().unwrap(), "--run-name", "check"])
             } else if parent.ends_with("ablations") {
                 afrl(&["ablate", "--check", "--config", f.to_str().unwrap()])
+            } else if parent.ends_with("reports") {
+                afrl(&["report", "--check", "--config", f.to_str().unwrap()])
             } else if parent.ends_with("deploy") {
                 afrl(&["sim2sim", "--deploy-yaml", f.to_str().unwrap(), "--seconds", "0.1"])
             } else {
