@@ -16,7 +16,7 @@ pub struct BenchLearnerArgs {
 
 pub fn run(a: BenchLearnerArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build()?;
-    let r = pool.install(|| afrl_ppo::bench_learner(a.robots, a.steps))?;
+    let r = pool.install(|| afrl_ppo::bench_learner(afrl_ppo::params::Dims { num_obs: afrl_sim::NUM_OBS, num_critic_obs: afrl_sim::NUM_CRITIC_OBS, num_actions: afrl_sim::NUM_ACTIONS }, a.robots, a.steps))?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {

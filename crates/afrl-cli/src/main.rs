@@ -12,7 +12,6 @@ mod export;
 mod fuzzy_cmd;
 mod g1_task;
 mod play;
-mod raster;
 mod render;
 mod report;
 mod eval;

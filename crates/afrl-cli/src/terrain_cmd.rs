@@ -48,7 +48,7 @@ pub fn run(a: TerrainArgs) -> Result<()> {
         build_seconds: t.build_seconds,
     };
     if let Some(out) = &a.out {
-        crate::raster::terrain_png(&t, out).with_context(|| format!("writing {}", out.display()))?;
+        afrl_plot::raster::height_map_png(&afrl_plot::raster::HeightGrid { nx: t.nx, ny: t.ny, h: t.h, heights: &t.heights }, out).with_context(|| format!("writing {}", out.display()))?;
     }
     if a.json {
         println!("{}", serde_json::to_string(&rep)?);

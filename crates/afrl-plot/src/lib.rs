@@ -2,6 +2,8 @@
 //! (control surfaces). Text is drawn with DejaVu Sans embedded from the `dejavu` crate, so no
 //! system font library is needed.
 
+pub mod raster;
+
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -144,13 +146,22 @@ pub fn band_chart(path: &Path, chart: &Chart, bands: &[Band]) -> Result<(), Plot
     root.present().map_err(draw_err)
 }
 
-/// Colour map from blue (low) to red (high).
+/// The one colour map of afrl's pictures: a perceptually ordered blue-green-yellow ramp for
+/// t in [0, 1] (viridis-like), as RGB in [0, 1]; NaN is grey.
+pub fn ramp(t: f64) -> [f64; 3] {
+    if !t.is_finite() {
+        return [0.78, 0.78, 0.78];
+    }
+    let stops = [[0.27, 0.00, 0.33], [0.23, 0.32, 0.55], [0.13, 0.57, 0.55], [0.37, 0.79, 0.38], [0.99, 0.91, 0.14]];
+    let x = t.clamp(0.0, 1.0) * (stops.len() - 1) as f64;
+    let k = (x.floor() as usize).min(stops.len() - 2);
+    let f = x - k as f64;
+    std::array::from_fn(|c| stops[k][c] * (1.0 - f) + stops[k + 1][c] * f)
+}
+
 fn heat(t: f64) -> RGBColor {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { return RGBColor(200, 200, 200) };
-    let r = (255.0 * t) as u8;
-    let b = (255.0 * (1.0 - t)) as u8;
-    let g = (255.0 * (1.0 - (2.0 * t - 1.0).abs()) * 0.8) as u8;
-    RGBColor(r, g, b)
+    let c = ramp(t).map(|v| (v * 255.0) as u8);
+    RGBColor(c[0], c[1], c[2])
 }
 
 /// Draws `z[j][i]` at (`xs[i]`, `ys[j]`) as coloured cells with a colour bar and writes a PNG.

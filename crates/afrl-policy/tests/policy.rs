@@ -126,3 +126,51 @@ fn missing_or_misshapen_tensors_are_named() {
     let e = Actor::load(std::path::Path::new("/nonexistent/policy.safetensors")).unwrap_err().to_string();
     assert!(e.contains("/nonexistent/policy.safetensors"), "{e}");
 }
+
+#[test]
+fn half_precision_weights_load_as_their_f32_values() {
+    // Each weight stored in half precision must come back as that half value, widened exactly.
+    let a = tiny_actor();
+    for dtype in [safetensors::Dtype::F16, safetensors::Dtype::BF16] {
+        let tensors: Vec<(String, Vec<usize>, Vec<u8>)> = [
+            ("memory.weight_ih_l0", vec![4, 1], &a.memory.as_ref().unwrap().weight_ih),
+            ("memory.weight_hh_l0", vec![4, 1], &a.memory.as_ref().unwrap().weight_hh),
+            ("memory.bias_ih_l0", vec![4], &a.memory.as_ref().unwrap().bias_ih),
+            ("memory.bias_hh_l0", vec![4], &a.memory.as_ref().unwrap().bias_hh),
+            ("actor.0.weight", vec![2, 1], &a.layers[0].weight),
+            ("actor.0.bias", vec![2], &a.layers[0].bias),
+            ("actor.2.weight", vec![1, 2], &a.layers[1].weight),
+            ("actor.2.bias", vec![1], &a.layers[1].bias),
+        ]
+        .into_iter()
+        .map(|(n, s, v)| {
+            let bytes = v
+                .iter()
+                .flat_map(|&x| match dtype {
+                    safetensors::Dtype::F16 => half::f16::from_f32(x).to_le_bytes(),
+                    _ => half::bf16::from_f32(x).to_le_bytes(),
+                })
+                .collect();
+            (n.to_string(), s, bytes)
+        })
+        .collect();
+        let views: Vec<(&str, safetensors::tensor::TensorView<'_>)> =
+            tensors.iter().map(|(n, s, b)| (n.as_str(), safetensors::tensor::TensorView::new(dtype, s.clone(), b).unwrap())).collect();
+        let bytes = safetensors::serialize(views, None).unwrap();
+        let loaded = Actor::from_bytes(&bytes, "half.safetensors").unwrap();
+        let round = |x: f32| match dtype {
+            safetensors::Dtype::F16 => half::f16::from_f32(x).to_f32(),
+            _ => half::bf16::from_f32(x).to_f32(),
+        };
+        let mut expected = a.clone();
+        let m = expected.memory.as_mut().unwrap();
+        for v in [&mut m.weight_ih, &mut m.weight_hh, &mut m.bias_ih, &mut m.bias_hh] {
+            v.iter_mut().for_each(|x| *x = round(*x));
+        }
+        for l in expected.layers.iter_mut() {
+            l.weight.iter_mut().chain(l.bias.iter_mut()).for_each(|x| *x = round(*x));
+        }
+        assert_eq!(loaded, expected, "{dtype:?}");
+        assert!((round(0.3) - 0.3).abs() < 1e-3, "values stay close to the f32 ones");
+    }
+}

@@ -2,7 +2,11 @@
 //! `RAYON_NUM_THREADS=2 cargo run --release -p afrl-ppo --example profile_update -- 4096`
 use std::time::Instant;
 
-use afrl_ppo::bench::G1_DIMS;
+use afrl_ppo::params::Dims;
+
+/// The sizes of afrl's G1 task (47 actor, 50 critic observations, 12 actions); the learner itself
+/// knows no robot.
+const G1_DIMS: Dims = Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
 use afrl_ppo::graph::{ppo_loss, Graph};
 use afrl_ppo::inference::Memory;
 use afrl_ppo::lstm;

@@ -1,5 +1,5 @@
-//! `afrl bench learner`: one full PPO update (LSTM actor and critic, G1 sizes, default config)
-//! on random data, and the policy inference of one rollout.
+//! `afrl bench learner`: one full PPO update (LSTM actor and critic, default config) on random
+//! data of the caller's sizes, and the policy inference of one rollout.
 
 use std::time::Instant;
 
@@ -15,8 +15,6 @@ use crate::params::Dims;
 use crate::ppo::update;
 use crate::runner::Learner;
 use crate::PpoError;
-
-pub const G1_DIMS: Dims = Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
@@ -36,10 +34,10 @@ pub struct BenchResult {
     pub inference_seconds_per_iteration: f64,
 }
 
-/// Runs the benchmark with the default G1 config in the current rayon pool.
-pub fn bench_learner(num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
+/// Runs the benchmark with the default config in the current rayon pool.
+pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
     let cfg = PpoConfig { num_steps_per_env: steps, ..PpoConfig::default() };
-    let mut l = Learner::new(cfg, G1_DIMS, num_envs)?;
+    let mut l = Learner::new(cfg, dims, num_envs)?;
     let mut rng = Pcg64::seed_from_u64(7);
     let (spec, p) = (&l.spec, &l.params);
     let d = spec.dims;

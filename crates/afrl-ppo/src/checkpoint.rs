@@ -26,18 +26,18 @@ fn floats(t: &TensorView) -> Result<Vec<f32>, PpoError> {
 }
 
 /// Writes `data` to `path` so that a reader sees the old file or the complete new one, never a
-/// torn write: temp file in the same directory, fsync, rename, fsync of the directory.
+/// torn write: a temp file in the same directory (tempfile), fsync, rename over the old one,
+/// fsync of the directory.
 pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), PpoError> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| PpoError::Checkpoint(format!("{} is not a file path", path.display())))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let io = |e: std::io::Error| PpoError::Checkpoint(format!("writing {}: {e}", path.display()));
-    {
-        let mut f = File::create(&tmp).map_err(io)?;
-        f.write_all(data).map_err(io)?;
-        f.sync_all().map_err(io)?;
+    if path.file_name().is_none() {
+        return Err(PpoError::Checkpoint(format!("{} is not a file path", path.display())));
     }
-    fs::rename(&tmp, path).map_err(io)?;
+    let io = |e: std::io::Error| PpoError::Checkpoint(format!("writing {}: {e}", path.display()));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    tmp.write_all(data).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
     if let Ok(d) = File::open(dir) {
         let _ = d.sync_all();
     }

@@ -3,7 +3,7 @@
 use crate::config::EnvConfig;
 use crate::env::{build_model, thread_pool, EnvError, VecEnv};
 use crate::mj;
-use crate::model::{DEFAULT_POSE, EFFORT_LIMIT, NUM_DOF};
+use crate::model::{DEFAULT_POSE, NUM_DOF};
 use crate::robot::{Layout, NUM_ACTIONS};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -57,7 +57,7 @@ impl BareLoop {
                 (std::slice::from_raw_parts((*d).qpos, nq), std::slice::from_raw_parts((*d).qvel, nv), std::slice::from_raw_parts_mut((*d).ctrl, nu))
             };
             for i in 0..NUM_DOF {
-                ctrl[i] = (self.kp[i] * (DEFAULT_POSE[i] - qpos[self.qadr[i]]) - self.kd[i] * qvel[self.vadr[i]]).clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i]);
+                ctrl[i] = crate::model::pd_torque(i, self.kp[i], self.kd[i], DEFAULT_POSE[i], qpos[self.qadr[i]], qvel[self.vadr[i]]);
             }
             unsafe { mj_step(m, d) };
         }

@@ -54,6 +54,13 @@ pub const VELOCITY_LIMIT: [f64; NUM_DOF] = [32.0, 20.0, 32.0, 20.0, 37.0, 37.0, 
 /// Height of the pelvis origin at spawn (m).
 pub const SPAWN_HEIGHT: f64 = 0.8;
 
+/// The joint-space PD law of the public G1 stack, with the motor's effort limit: the torque
+/// for joint `i` driven toward `target` (rad) from angle `q` and velocity `qd`.
+#[inline]
+pub fn pd_torque(i: usize, kp: f64, kd: f64, target: f64, q: f64, qd: f64) -> f64 {
+    (kp * (target - q) - kd * qd).clamp(-EFFORT_LIMIT[i], EFFORT_LIMIT[i])
+}
+
 /// Bodies whose ground contact ends a training episode.
 pub const TERMINATION_BODIES: [&str; 1] = ["pelvis"];
 /// Bodies whose ground contact is counted by the `collision` penalty.

@@ -492,9 +492,7 @@ impl Robot {
             let v = mj::view(&self.data);
             let (qp, qv) = (v.qpos(), v.qvel());
             for i in 0..NUM_DOF {
-                let tau = kp[i] * (target[i] - qp[layout.qadr[i]]) - kd[i] * qv[layout.vadr[i]];
-                let lim = crate::model::EFFORT_LIMIT[i];
-                self.torques[i] = tau.clamp(-lim, lim);
+                self.torques[i] = crate::model::pd_torque(i, kp[i], kd[i], target[i], qp[layout.qadr[i]], qv[layout.vadr[i]]);
             }
             mj::view_mut(&mut self.data).ctrl().copy_from_slice(&self.torques);
             mj::step(&mut self.data);

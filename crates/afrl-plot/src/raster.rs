@@ -1,30 +1,34 @@
-//! Small raster pictures written as PNG without a plotting stack: terrain height maps.
+//! Raster pictures written as PNG directly (no chart): height maps of terrains.
 
-use anyhow::Result;
+use crate::{ramp, PlotError};
 use std::path::Path;
 
-/// A perceptually ordered blue-green-yellow ramp for t in [0, 1].
-fn ramp(t: f64) -> [f64; 3] {
-    let stops = [[0.27, 0.00, 0.33], [0.23, 0.32, 0.55], [0.13, 0.57, 0.55], [0.37, 0.79, 0.38], [0.99, 0.91, 0.14]];
-    let x = t.clamp(0.0, 1.0) * (stops.len() - 1) as f64;
-    let k = (x.floor() as usize).min(stops.len() - 2);
-    let f = x - k as f64;
-    std::array::from_fn(|c| stops[k][c] * (1.0 - f) + stops[k + 1][c] * f)
+/// A grid of heights (m), row-major with `nx` samples per row, `h` metres apart.
+pub struct HeightGrid<'a> {
+    pub nx: usize,
+    pub ny: usize,
+    pub h: f64,
+    pub heights: &'a [f32],
 }
 
-pub fn write_rgb(path: &Path, w: usize, h: usize, rgb: &[u8]) -> Result<()> {
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+/// Writes 8-bit RGB pixels (rows top to bottom) as a PNG.
+pub fn write_rgb(path: &Path, w: usize, h: usize, rgb: &[u8]) -> Result<(), PlotError> {
+    let err = |e: &dyn std::fmt::Display| PlotError::Draw(format!("writing {}: {e}", path.display()));
+    let file = std::io::BufWriter::new(std::fs::File::create(path).map_err(|e| err(&e))?);
     let mut enc = png::Encoder::new(file, w as u32, h as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.write_header()?.write_image_data(rgb)?;
+    enc.write_header().map_err(|e| err(&e))?.write_image_data(rgb).map_err(|e| err(&e))?;
     Ok(())
 }
 
 /// Left: top view coloured by height with hill shading. Right: an oblique view drawn back to
 /// front, one screen column per sample column, with a height buffer for occlusion.
-pub fn terrain_png(t: &afrl_terrain::Terrain, path: &Path) -> Result<()> {
-    let (lo, hi) = t.min_max();
+pub fn height_map_png(t: &HeightGrid, path: &Path) -> Result<(), PlotError> {
+    let (lo, hi) = t.heights.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    if t.nx == 0 || t.ny == 0 || t.heights.len() != t.nx * t.ny || !(lo <= hi) {
+        return Err(PlotError::Empty("height grid without finite samples"));
+    }
     let span = ((hi - lo) as f64).max(1e-6);
     let scale = (600.0 / t.nx.max(t.ny) as f64).min(4.0);
     let (mw, mh) = ((t.nx as f64 * scale) as usize, (t.ny as f64 * scale) as usize);
