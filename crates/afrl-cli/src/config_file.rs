@@ -75,29 +75,22 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    pub fn validate(&self) -> Result<()> {
-        if self.num_robots == 0 || self.num_robots > 1 << 20 {
-            anyhow::bail!("invalid config value `train.num_robots` = {}: must be in 1..=1048576", self.num_robots);
-        }
-        if self.save_interval == 0 {
-            anyhow::bail!("invalid config value `train.save_interval` = 0: must be >= 1");
-        }
+    /// Keys relative to `[train]`.
+    pub fn validate(&self) -> Result<(), afrl_validate::ConfigError> {
+        use afrl_validate::{at_least_one, positive, require, ConfigError};
+        require((1..=1 << 20).contains(&self.num_robots), "num_robots", self.num_robots, "must be in 1..=1048576")?;
+        at_least_one("save_interval", self.save_interval as usize)?;
         let e = &self.eval;
         if e.interval > 0 {
-            if e.robots == 0 {
-                anyhow::bail!("invalid config value `train.eval.robots` = 0: must be >= 1");
-            }
-            if !(e.seconds.is_finite() && e.seconds > 0.0) {
-                anyhow::bail!("invalid config value `train.eval.seconds` = {}: must be > 0", e.seconds);
-            }
-            if !e.command.iter().all(|c| c.is_finite()) {
-                anyhow::bail!("invalid config value `train.eval.command` = {:?}: must be finite", e.command);
-            }
-            if e.terrains.is_empty() {
-                anyhow::bail!("invalid config value `train.eval.terrains` = []: name at least one terrain");
-            }
+            let within = |r: Result<(), ConfigError>| r.map_err(|err| err.within("eval"));
+            within(at_least_one("robots", e.robots))?;
+            within(positive("seconds", e.seconds))?;
+            within(require(e.command.iter().all(|c| c.is_finite()), "command", format!("{:?}", e.command), "must be finite"))?;
+            within(require(!e.terrains.is_empty(), "terrains", "[]", "name at least one terrain"))?;
             for t in &e.terrains {
-                t.parse::<afrl_terrain::TerrainSpec>().map_err(|err| anyhow::anyhow!("invalid config value `train.eval.terrains` entry `{t}`: {err}"))?;
+                if let Err(err) = t.parse::<afrl_terrain::TerrainSpec>() {
+                    return Err(ConfigError::new("terrains", format!("[.., {t:?}, ..]"), err.reason).within("eval"));
+                }
             }
         }
         Ok(())
@@ -128,6 +121,30 @@ pub fn apply_sets(doc: &mut toml::Table, sets: &[String]) -> Result<()> {
     Ok(())
 }
 
+impl ConfigFile {
+    /// Every table checks its own keys; this adds each table's name, so errors name the path
+    /// as written in the file (`env.domain_rand.friction_range`, `ppo.gamma`, ...).
+    pub fn validate(&self) -> Result<()> {
+        use afrl_method::{SupervisorError, TerrainControllerError};
+        self.env.validate().map_err(|e| e.within("env"))?;
+        let ppo = |e: afrl_ppo::PpoError| match e {
+            afrl_ppo::PpoError::Config(c) => anyhow::Error::new(c.within("ppo")),
+            other => other.into(),
+        };
+        self.ppo.validate_for(self.train.num_robots).map_err(ppo)?;
+        self.train.validate().map_err(|e| e.within("train"))?;
+        self.method.supervisor.validate().map_err(|e| match e {
+            SupervisorError::Config(c) => anyhow::Error::new(c.within("method.supervisor")),
+            other => other.into(),
+        })?;
+        self.method.terrain_controller.validate().map_err(|e| match e {
+            TerrainControllerError::Config(c) => anyhow::Error::new(c.within("method.terrain_controller")),
+            other => other.into(),
+        })?;
+        Ok(())
+    }
+}
+
 /// Reads a config file (or the defaults), applies overrides, checks every table.
 pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile> {
     let mut doc: toml::Table = match path {
@@ -140,11 +157,7 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
     apply_sets(&mut doc, sets)?;
     let where_ = || path.map_or("in the built-in config".to_string(), |p| format!("in config file {}", p.display()));
     let cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
-    cfg.env.validate().with_context(where_)?;
-    cfg.ppo.validate().with_context(where_)?;
-    cfg.train.validate().with_context(where_)?;
-    cfg.method.supervisor.validate().with_context(where_)?;
-    cfg.method.terrain_controller.validate().with_context(where_)?;
+    cfg.validate().with_context(where_)?;
     Ok(cfg)
 }
 

@@ -63,8 +63,8 @@ pub const NOISE_VIBRATION_PER_STD2: f64 = 1.5e5;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
-    #[error("invalid config value `method.supervisor.{key}` = {value}: {reason}")]
-    Config { key: &'static str, value: String, reason: &'static str },
+    #[error(transparent)]
+    Config(#[from] afrl_validate::ConfigError),
     #[error("cannot read the supervisor's FLL file {path}: {reason}")]
     Fll { path: String, reason: String },
     #[error("the supervisor's engine needs inputs `velocity_error`, `stability_index` and output `penalty_multiplier`; {0}")]
@@ -74,21 +74,13 @@ pub enum SupervisorError {
 }
 
 impl SupervisorConfig {
+    /// Keys relative to `[method.supervisor]`.
     pub fn validate(&self) -> Result<(), SupervisorError> {
-        let check = |key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SupervisorError::Config { key, value: v.to_string(), reason: "must be a finite number > 0" })
-            }
-        };
-        check("velocity_error_scale", self.velocity_error_scale)?;
-        check("stability_time_constant_s", self.stability_time_constant_s)?;
-        check("vibration_ref", self.vibration_ref)?;
-        let k = self.noise_vibration_per_std2;
-        if !(k.is_finite() && k >= 0.0) {
-            return Err(SupervisorError::Config { key: "noise_vibration_per_std2", value: k.to_string(), reason: "must be a finite number >= 0" });
-        }
+        use afrl_validate::{non_negative, positive};
+        positive("velocity_error_scale", self.velocity_error_scale)?;
+        positive("stability_time_constant_s", self.stability_time_constant_s)?;
+        positive("vibration_ref", self.vibration_ref)?;
+        non_negative("noise_vibration_per_std2", self.noise_vibration_per_std2)?;
         Ok(())
     }
 }

@@ -38,8 +38,8 @@ impl Default for TerrainControllerConfig {
 
 #[derive(Debug, thiserror::Error)]
 pub enum TerrainControllerError {
-    #[error("invalid config value `method.terrain_controller.{key}` = {value}: {reason}")]
-    Config { key: &'static str, value: String, reason: &'static str },
+    #[error(transparent)]
+    Config(#[from] afrl_validate::ConfigError),
     #[error("cannot read the terrain controller's FLL file {path}: {reason}")]
     Fll { path: String, reason: String },
     #[error("the terrain controller's engine needs input `terrain_level` and outputs {TERRAIN_OUTPUTS:?}; {0}")]
@@ -51,17 +51,12 @@ pub enum TerrainControllerError {
 }
 
 impl TerrainControllerConfig {
+    /// Keys relative to `[method.terrain_controller]`.
     pub fn validate(&self) -> Result<(), TerrainControllerError> {
-        let bad = |key, v: f64, reason| Err(TerrainControllerError::Config { key, value: v.to_string(), reason });
-        if !(self.metres_per_level.is_finite() && self.metres_per_level > 0.0) {
-            return bad("metres_per_level", self.metres_per_level, "must be a finite number > 0");
-        }
-        if !(self.reference_m.is_finite() && self.reference_m >= 0.0) {
-            return bad("reference_m", self.reference_m, "must be a finite number >= 0");
-        }
-        if !(self.no_step_height_m.is_finite() && self.no_step_height_m >= 0.0) {
-            return bad("no_step_height_m", self.no_step_height_m, "must be a finite number >= 0");
-        }
+        use afrl_validate::{non_negative, positive};
+        positive("metres_per_level", self.metres_per_level)?;
+        non_negative("reference_m", self.reference_m)?;
+        non_negative("no_step_height_m", self.no_step_height_m)?;
         Ok(())
     }
 

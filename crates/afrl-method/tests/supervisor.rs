@@ -66,7 +66,7 @@ fn the_multiplier_reaches_the_env_penalties() {
 fn bad_config_is_named() {
     let env = VecEnv::new(nominal(), 1, 0).unwrap();
     let e = StabilitySupervisor::new(SupervisorConfig { vibration_ref: 0.0, ..Default::default() }, &env).err().unwrap().to_string();
-    assert!(e.contains("method.supervisor.vibration_ref"), "{e}");
+    assert!(e.contains("`vibration_ref`"), "{e}");
     let e = StabilitySupervisor::new(SupervisorConfig { fll: "/nonexistent.fll".into(), ..Default::default() }, &env).err().unwrap().to_string();
     assert!(e.contains("/nonexistent.fll"), "{e}");
 }

@@ -101,7 +101,7 @@ fn no_terrain_and_bad_values_are_named_errors() {
     assert!(e.contains("needs a terrain"), "{e}");
     let env = VecEnv::new(on("flat"), 1, 0).unwrap();
     let e = TerrainController::new(TerrainControllerConfig { metres_per_level: 0.0, ..enabled() }, &env).err().unwrap().to_string();
-    assert!(e.contains("method.terrain_controller.metres_per_level"), "{e}");
+    assert!(e.contains("`metres_per_level`"), "{e}");
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Learner configuration. Defaults are the G1 settings of `G1-FACTS.md` (rsl_rl v1.0.2 as
 //! pinned by unitree_rl_gym), so an empty `[ppo]` table trains like that stack.
 
+use afrl_validate::ConfigError;
 use serde::{Deserialize, Serialize};
 
 use crate::PpoError;
@@ -102,70 +103,70 @@ impl Default for PpoConfig {
     }
 }
 
+// Keys are relative to the `[ppo]` table; the CLI adds `ppo.`.
 fn bad(key: &str, value: impl std::fmt::Display, reason: &str) -> PpoError {
-    PpoError::Config { key: key.to_string(), value: value.to_string(), reason: reason.to_string() }
+    PpoError::Config(ConfigError::new(key, value, reason))
 }
 
 fn check_unit(key: &str, v: f32, open_low: bool) -> Result<(), PpoError> {
-    let ok = v.is_finite() && v <= 1.0 && if open_low { v > 0.0 } else { v >= 0.0 };
-    if ok { Ok(()) } else { Err(bad(key, v, if open_low { "must be in (0, 1]" } else { "must be in [0, 1]" })) }
+    Ok(afrl_validate::unit(key, v as f64, open_low)?)
 }
 
 fn check_pos(key: &str, v: f32) -> Result<(), PpoError> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(key, v, "must be a finite number > 0")) }
+    Ok(afrl_validate::positive(key, v as f64)?)
 }
 
 fn check_nonneg(key: &str, v: f32) -> Result<(), PpoError> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(bad(key, v, "must be a finite number >= 0")) }
+    Ok(afrl_validate::non_negative(key, v as f64)?)
 }
 
 impl PpoConfig {
-    /// Checks every value; the error names the offending key (as written in TOML, under `ppo.`).
+    /// Checks every value; the error names the offending key relative to `[ppo]`.
     pub fn validate(&self) -> Result<(), PpoError> {
         for (key, v) in [
-            ("ppo.num_steps_per_env", self.num_steps_per_env),
-            ("ppo.num_learning_epochs", self.num_learning_epochs),
-            ("ppo.num_mini_batches", self.num_mini_batches),
+            ("num_steps_per_env", self.num_steps_per_env),
+            ("num_learning_epochs", self.num_learning_epochs),
+            ("num_mini_batches", self.num_mini_batches),
         ] {
             if v == 0 {
                 return Err(bad(key, v, "must be >= 1"));
             }
         }
-        check_unit("ppo.gamma", self.gamma, false)?;
-        check_unit("ppo.lam", self.lam, false)?;
-        check_unit("ppo.clip_param", self.clip_param, true)?;
-        check_nonneg("ppo.value_loss_coef", self.value_loss_coef)?;
-        check_nonneg("ppo.entropy_coef", self.entropy_coef)?;
-        check_pos("ppo.learning_rate", self.learning_rate)?;
-        check_pos("ppo.desired_kl", self.desired_kl)?;
-        check_pos("ppo.min_lr", self.min_lr)?;
-        check_pos("ppo.max_lr", self.max_lr)?;
-        check_pos("ppo.max_grad_norm", self.max_grad_norm)?;
+        check_unit("gamma", self.gamma, false)?;
+        check_unit("lam", self.lam, false)?;
+        check_unit("clip_param", self.clip_param, true)?;
+        check_nonneg("value_loss_coef", self.value_loss_coef)?;
+        check_nonneg("entropy_coef", self.entropy_coef)?;
+        check_pos("learning_rate", self.learning_rate)?;
+        check_pos("desired_kl", self.desired_kl)?;
+        check_pos("min_lr", self.min_lr)?;
+        check_pos("max_lr", self.max_lr)?;
+        check_pos("max_grad_norm", self.max_grad_norm)?;
         if self.min_lr > self.max_lr {
-            return Err(bad("ppo.min_lr", self.min_lr, &format!("must be <= ppo.max_lr ({})", self.max_lr)));
+            return Err(bad("min_lr", self.min_lr, &format!("must be <= max_lr ({})", self.max_lr)));
         }
         if self.schedule == Schedule::Adaptive
             && !(self.min_lr..=self.max_lr).contains(&self.learning_rate)
         {
             return Err(bad(
-                "ppo.learning_rate",
+                "learning_rate",
                 self.learning_rate,
-                &format!("must lie in [ppo.min_lr, ppo.max_lr] = [{}, {}] with the adaptive schedule", self.min_lr, self.max_lr),
+                &format!("must lie in [min_lr, max_lr] = [{}, {}] with the adaptive schedule", self.min_lr, self.max_lr),
             ));
         }
         let p = &self.policy;
         if p.arch == Arch::Lstm && p.rnn_hidden_size == 0 {
-            return Err(bad("ppo.policy.rnn_hidden_size", 0, "must be >= 1"));
+            return Err(bad("policy.rnn_hidden_size", 0, "must be >= 1"));
         }
         for (key, dims) in [
-            ("ppo.policy.actor_hidden_dims", &p.actor_hidden_dims),
-            ("ppo.policy.critic_hidden_dims", &p.critic_hidden_dims),
+            ("policy.actor_hidden_dims", &p.actor_hidden_dims),
+            ("policy.critic_hidden_dims", &p.critic_hidden_dims),
         ] {
             if dims.contains(&0) {
                 return Err(bad(key, format!("{dims:?}"), "widths must be >= 1"));
             }
         }
-        check_pos("ppo.policy.init_noise_std", p.init_noise_std)?;
+        check_pos("policy.init_noise_std", p.init_noise_std)?;
         Ok(())
     }
 
@@ -178,7 +179,7 @@ impl PpoConfig {
         }
         if num_envs % self.num_mini_batches != 0 {
             return Err(bad(
-                "ppo.num_mini_batches",
+                "num_mini_batches",
                 self.num_mini_batches,
                 &format!("must divide the number of environments ({num_envs})"),
             ));

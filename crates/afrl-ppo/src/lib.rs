@@ -35,8 +35,8 @@ pub use runner::{IterationStats, Learner, Observations, StepResult, VecEnv};
 
 #[derive(Debug, thiserror::Error)]
 pub enum PpoError {
-    #[error("invalid config: {key} = {value}: {reason}")]
-    Config { key: String, value: String, reason: String },
+    #[error(transparent)]
+    Config(#[from] afrl_validate::ConfigError),
     #[error("environment: {0}")]
     Env(String),
     #[error("checkpoint: {0}")]

@@ -117,11 +117,7 @@ impl Builder {
 impl ModelSpec {
     pub fn new(dims: Dims, policy: &PolicyConfig) -> Result<Self, PpoError> {
         if dims.num_obs == 0 || dims.num_critic_obs == 0 || dims.num_actions == 0 {
-            return Err(PpoError::Config {
-                key: "env dims".into(),
-                value: format!("{dims:?}"),
-                reason: "observation, critic observation and action sizes must be >= 1".into(),
-            });
+            return Err(afrl_validate::ConfigError::new("env dims", format!("{dims:?}"), "observation, critic observation and action sizes must be >= 1").into());
         }
         let rnn = (policy.arch == Arch::Lstm).then_some(policy.rnn_hidden_size);
         let mut b = Builder { params: Vec::new(), total: 0 };

@@ -29,9 +29,9 @@ fn bad_values_name_their_key() {
     let c: PpoConfig = toml::from_str("gamma = 1.5\n[policy]\narch = \"mlp\"").unwrap();
     assert_eq!(c.policy.arch, Arch::Mlp);
     let e = c.validate().unwrap_err().to_string();
-    assert!(e.contains("ppo.gamma") && e.contains("1.5"), "{e}");
+    assert!(e.contains("`gamma`") && e.contains("1.5"), "{e}");
     let c = PpoConfig { learning_rate: 0.5, ..PpoConfig::default() };
-    assert!(c.validate().unwrap_err().to_string().contains("ppo.learning_rate"));
+    assert!(c.validate().unwrap_err().to_string().contains("`learning_rate`"));
     let e = PpoConfig::default().validate_for(10).unwrap_err().to_string();
-    assert!(e.contains("ppo.num_mini_batches") && e.contains("10"), "{e}");
+    assert!(e.contains("`num_mini_batches`") && e.contains("10"), "{e}");
 }

@@ -390,38 +390,13 @@ impl HeightScanConfig {
     }
 }
 
-/// A configuration value outside its allowed range.
-#[derive(Debug, thiserror::Error)]
-#[error("invalid config value `{key}` = {value}: {reason}")]
-pub struct ConfigError {
-    pub key: String,
-    pub value: String,
-    pub reason: String,
-}
+/// A configuration value outside its allowed range; the env's keys are relative to the `[env]`
+/// table (the CLI adds `env.`).
+pub use afrl_validate::ConfigError;
+use afrl_validate::{non_negative, positive, range as range_ok};
 
 fn bad(key: &str, value: impl std::fmt::Display, reason: &str) -> ConfigError {
-    ConfigError { key: key.into(), value: value.to_string(), reason: reason.into() }
-}
-
-fn range_ok(key: &str, r: [f64; 2]) -> Result<(), ConfigError> {
-    if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
-        return Err(bad(key, format!("[{}, {}]", r[0], r[1]), "must be a finite [low, high] with low <= high"));
-    }
-    Ok(())
-}
-
-fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
-    if !(v.is_finite() && v > 0.0) {
-        return Err(bad(key, v, "must be a finite number > 0"));
-    }
-    Ok(())
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
-    if !(v.is_finite() && v >= 0.0) {
-        return Err(bad(key, v, "must be a finite number >= 0"));
-    }
-    Ok(())
+    ConfigError::new(key, value, reason)
 }
 
 impl EnvConfig {
@@ -496,7 +471,7 @@ impl EnvConfig {
         positive("evaluation.max_tilt", self.evaluation.max_tilt)?;
         let ts = &self.terrain;
         ts.parsed_spec()?;
-        ts.generator.validate().map_err(|e| bad(&format!("terrain.generator.{}", e.key.trim_start_matches("terrain.")), &e.value, &e.reason))?;
+        ts.generator.validate().map_err(|e| e.within("terrain.generator"))?;
         positive("terrain.window_size", ts.window_size)?;
         if ts.window_size < 8.0 {
             return Err(bad("terrain.window_size", ts.window_size, "must be at least 8 m (the robot and its height scan must stay inside)"));

@@ -30,8 +30,6 @@ pub enum EnvError {
     Threads(usize, String),
     #[error("need at least one robot")]
     NoRobots,
-    #[error(transparent)]
-    Terrain(#[from] afrl_terrain::TerrainConfigError),
 }
 
 const SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-1";
@@ -70,7 +68,7 @@ pub struct VecEnv {
 /// The ground a configuration asks for (plane, or a generated terrain).
 pub fn build_ground(cfg: &EnvConfig) -> Result<Ground, EnvError> {
     let spec = cfg.terrain.parsed_spec()?;
-    Ok(match afrl_terrain::Terrain::from_spec(&spec, &cfg.terrain.generator)? {
+    Ok(match afrl_terrain::Terrain::from_spec(&spec, &cfg.terrain.generator).map_err(|e| e.within("terrain.generator"))? {
         None => Ground::plane(),
         Some(t) => Ground::new(t, cfg.terrain.window_size),
     })

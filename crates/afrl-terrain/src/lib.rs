@@ -67,45 +67,28 @@ impl Default for TerrainConfig {
     }
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("invalid terrain config `{key}` = {value}: {reason}")]
-pub struct TerrainConfigError {
-    pub key: String,
-    pub value: String,
-    pub reason: String,
-}
+/// An out-of-range generator value; keys are relative to the generator table (the env adds
+/// `terrain.generator`).
+pub use afrl_validate::ConfigError as TerrainConfigError;
 
 impl TerrainConfig {
     pub fn validate(&self) -> Result<(), TerrainConfigError> {
-        let bad = |k: &str, v: String, r: &str| Err(TerrainConfigError { key: k.into(), value: v, reason: r.into() });
-        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { bad(k, v.to_string(), "must be a finite number > 0") };
-        pos("terrain.tile_size", self.tile_size)?;
-        pos("terrain.horizontal_scale", self.horizontal_scale)?;
-        pos("terrain.step_width", self.step_width)?;
-        pos("terrain.roughness_length", self.roughness_length)?;
-        if self.horizontal_scale > self.tile_size / 4.0 {
-            return bad("terrain.horizontal_scale", self.horizontal_scale.to_string(), "must be at most a quarter of tile_size");
-        }
-        if !(self.border.is_finite() && self.border >= 0.0) {
-            return bad("terrain.border", self.border.to_string(), "must be >= 0");
-        }
-        if !(self.platform_size.is_finite() && self.platform_size >= 0.0 && self.platform_size < self.tile_size) {
-            return bad("terrain.platform_size", self.platform_size.to_string(), "must be in [0, tile_size)");
-        }
-        if !(self.friction.is_finite() && self.friction >= 0.0) {
-            return bad("terrain.friction", self.friction.to_string(), "must be >= 0");
-        }
-        if self.num_rows == 0 || self.num_rows > 100 {
-            return bad("terrain.num_rows", self.num_rows.to_string(), "must be in 1..=100");
-        }
-        if self.columns.is_empty() {
-            return bad("terrain.columns", "[]".into(), "needs at least one column");
-        }
+        use afrl_validate::{non_negative, positive, require};
+        positive("tile_size", self.tile_size)?;
+        positive("horizontal_scale", self.horizontal_scale)?;
+        positive("step_width", self.step_width)?;
+        positive("roughness_length", self.roughness_length)?;
+        require(self.horizontal_scale <= self.tile_size / 4.0, "horizontal_scale", self.horizontal_scale, "must be at most a quarter of tile_size")?;
+        non_negative("border", self.border)?;
+        require(self.platform_size.is_finite() && self.platform_size >= 0.0 && self.platform_size < self.tile_size, "platform_size", self.platform_size, "must be in [0, tile_size)")?;
+        non_negative("friction", self.friction)?;
+        require((1..=100).contains(&self.num_rows), "num_rows", self.num_rows, "must be in 1..=100")?;
+        require(!self.columns.is_empty(), "columns", "[]", "needs at least one column")?;
         for (i, c) in self.columns.iter().enumerate() {
             for v in c.range {
                 let spec = if c.kind == "flat" { "flat".to_string() } else { format!("{}:{}", c.kind, v) };
                 if let Err(e) = spec.parse::<TerrainSpec>() {
-                    return bad(&format!("terrain.columns[{i}]"), format!("{} {:?}", c.kind, c.range), &e.reason);
+                    return Err(TerrainConfigError::new(&format!("columns[{i}]"), format!("{} {:?}", c.kind, c.range), e.reason));
                 }
             }
         }

@@ -101,8 +101,8 @@ fn same_seed_same_terrain() {
 fn bad_configs_name_the_key() {
     let mut cfg = TerrainConfig::default();
     cfg.horizontal_scale = -1.0;
-    assert!(cfg.validate().unwrap_err().to_string().contains("terrain.horizontal_scale"));
+    assert!(cfg.validate().unwrap_err().to_string().contains("`horizontal_scale`"));
     let mut cfg = TerrainConfig::default();
     cfg.columns[0].kind = "lava".into();
-    assert!(cfg.validate().unwrap_err().to_string().contains("terrain.columns[0]"));
+    assert!(cfg.validate().unwrap_err().to_string().contains("`columns[0]`"));
 }
