@@ -190,6 +190,21 @@ pub struct BaseState {
     pub gravity: [f64; 3],
 }
 
+/// The state a policy step's reward and termination read, measured once after the physics.
+struct Measurements {
+    dof_pos: [f64; NUM_DOF],
+    dof_vel: [f64; NUM_DOF],
+    foot_force: [[f64; 3]; 2],
+    foot_vel: [[f64; 3]; 2],
+    foot_height: [f64; 2],
+    /// Base height over the ground under it (m).
+    base_height: f64,
+    stance: [bool; 2],
+    air_time_reward: f64,
+    collisions: usize,
+    trunk_contact: bool,
+}
+
 pub struct Robot {
     pub index: usize,
     pub data: Data,
@@ -528,6 +543,9 @@ impl Robot {
     }
 
     /// One policy step; writes the next observations into `obs` and `critic_obs`.
+    /// One policy step, in stages: apply the action (PD over `decimation` physics steps),
+    /// commands and pushes, measure, reward, terminate, then reset or move the terrain window,
+    /// and write the observations. A non-finite action or state is a fault reset instead.
     pub fn step(&mut self, ctx: &StepContext, action: &[f32], obs: &mut [f32], critic_obs: &mut [f32]) {
         let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         self.finished = None;
@@ -541,12 +559,18 @@ impl Robot {
             return;
         }
         self.episode_step += 1;
-        let policy_dt = cfg.sim.policy_dt();
         let base = self.base_state();
-        let dof_pos = self.dof_pos(layout);
-        let dof_vel = self.dof_vel(layout);
+        self.update_command_and_push(ctx, &base);
+        let m = self.measure(ctx, &base);
+        let reward = self.reward(ctx, &base, &m);
+        self.terminate(ctx, &base, &m, reward);
+        self.finish_step(ctx, &base, obs, critic_obs);
+    }
 
-        let resample_steps = (cfg.commands.resampling_time_s / policy_dt).round().max(1.0) as u32;
+    /// Resampled commands, the heading controller's yaw rate, and random pushes.
+    fn update_command_and_push(&mut self, ctx: &StepContext, base: &BaseState) {
+        let cfg = &ctx.cfg;
+        let resample_steps = (cfg.commands.resampling_time_s / cfg.sim.policy_dt()).round().max(1.0) as u32;
         if self.episode_step % resample_steps == 0 {
             self.resample_command(cfg, ctx.fixed_command);
         }
@@ -561,7 +585,11 @@ impl Robot {
             w.qvel()[0] = vx;
             w.qvel()[1] = vy;
         }
+    }
 
+    /// What the reward and the termination need from the state after the physics steps.
+    fn measure(&mut self, ctx: &StepContext, base: &BaseState) -> Measurements {
+        let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         self.accumulate_contact_forces(layout);
         let foot_force = layout.feet.map(|b| self.body_force[b]);
         self.foot_force = foot_force;
@@ -569,37 +597,49 @@ impl Robot {
         let xpos = mj::view(&self.data).xpos();
         let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ctx.ground.height(xpos[3 * b], xpos[3 * b + 1]));
         let ground_height = ctx.ground.height(base.pos[0], base.pos[1]);
-        let phase = self.phase(cfg);
-        let stance = phase.map(|p| p < cfg.rewards.stance_fraction);
+        let stance = self.phase(cfg).map(|p| p < cfg.rewards.stance_fraction);
         let contact_z = foot_force.map(|f| f[2] > 1.0);
         let cmd_norm = (self.command[0].powi(2) + self.command[1].powi(2)).sqrt();
-        let air_time_reward = self.air_time.update(contact_z, policy_dt, cmd_norm);
+        let air_time_reward = self.air_time.update(contact_z, cfg.sim.policy_dt(), cmd_norm);
         let norm = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-        let collisions = layout.penalized_bodies.iter().filter(|&&b| norm(self.body_force[b]) > 0.1).count();
-        let trunk_contact = layout.termination_bodies.iter().any(|&b| norm(self.body_force[b]) > cfg.termination.contact_force);
+        Measurements {
+            dof_pos: self.dof_pos(layout),
+            dof_vel: self.dof_vel(layout),
+            foot_force,
+            foot_vel,
+            foot_height,
+            base_height: base.pos[2] - ground_height,
+            stance,
+            air_time_reward,
+            collisions: layout.penalized_bodies.iter().filter(|&&b| norm(self.body_force[b]) > 0.1).count(),
+            trunk_contact: layout.termination_bodies.iter().any(|&b| norm(self.body_force[b]) > cfg.termination.contact_force),
+        }
+    }
 
-        let base_height = base.pos[2] - ground_height;
-        let r = &cfg.rewards;
+    /// Σ scale × dt × term × (penalty multiplier where it applies); adds to the episode sums.
+    fn reward(&mut self, ctx: &StepContext, base: &BaseState, m: &Measurements) -> f64 {
+        let (r, layout) = (&ctx.cfg.rewards, &ctx.layout);
+        let policy_dt = ctx.cfg.sim.policy_dt();
         let raw = rewards::raw_terms(&RewardInputs {
             command: [self.command[0], self.command[1], self.command[2]],
             lin_vel: base.lin_vel,
             ang_vel: base.ang_vel,
             projected_gravity: base.gravity,
-            base_height,
-            dof_pos: &dof_pos,
-            dof_vel: &dof_vel,
+            base_height: m.base_height,
+            dof_pos: &m.dof_pos,
+            dof_vel: &m.dof_vel,
             last_dof_vel: &self.last_dof_vel,
             actions: &self.actions,
             last_actions: &self.last_actions,
             torques: &self.torques,
             soft_limits: &layout.soft_limits,
             policy_dt,
-            foot_force,
-            foot_vel,
-            foot_height,
-            stance,
-            air_time_reward,
-            collisions,
+            foot_force: m.foot_force,
+            foot_vel: m.foot_vel,
+            foot_height: m.foot_height,
+            stance: m.stance,
+            air_time_reward: m.air_time_reward,
+            collisions: m.collisions,
             tracking_sigma: r.tracking_sigma,
             base_height_target: r.base_height_target,
             swing_height_target: r.feet_swing_height_target,
@@ -616,23 +656,29 @@ impl Robot {
             total = total.max(0.0);
         }
         self.episode_return += total;
+        total
+    }
 
+    /// The paper's fall criterion (recorded), the training or evaluation termination, time-outs
+    /// (including the terrain's edge); sets the step's outcome and, at the end, the episode record.
+    fn terminate(&mut self, ctx: &StepContext, base: &BaseState, m: &Measurements, reward: f64) {
+        let cfg = &ctx.cfg;
         let (roll, pitch) = math::roll_pitch(base.quat);
         let ev = &cfg.evaluation;
-        let fell = base_height < ev.min_base_height || pitch.abs() > ev.max_tilt || roll.abs() > ev.max_tilt;
+        let fell = m.base_height < ev.min_base_height || pitch.abs() > ev.max_tilt || roll.abs() > ev.max_tilt;
         self.episode_fell |= fell;
         let t = &cfg.termination;
         let terminated = match t.rule {
-            TerminationRule::Training => trunk_contact || pitch.abs() > t.max_pitch || roll.abs() > t.max_roll,
+            TerminationRule::Training => m.trunk_contact || pitch.abs() > t.max_pitch || roll.abs() > t.max_roll,
             TerminationRule::Evaluation => fell,
         };
-        let max_steps = (cfg.episode_length_s / policy_dt).round() as u32;
+        let max_steps = (cfg.episode_length_s / cfg.sim.policy_dt()).round() as u32;
         // Walking off the terrain ends the episode like a time-out: not a failure, bootstrapped.
         let off_terrain = !ctx.ground.inside(base.pos[0], base.pos[1], 1.0);
         let time_out = !terminated && (self.episode_step >= max_steps || off_terrain);
         self.last_actions = self.actions;
-        self.last_dof_vel = dof_vel;
-        self.outcome = StepOutcome { reward: total as f32, done: terminated || time_out, time_out, fell, fault: false };
+        self.last_dof_vel = m.dof_vel;
+        self.outcome = StepOutcome { reward: reward as f32, done: terminated || time_out, time_out, fell, fault: false };
         if self.outcome.done {
             self.finished = Some(EpisodeRecord {
                 robot: self.index,
@@ -642,18 +688,25 @@ impl Robot {
                 time_out,
                 fell: self.episode_fell,
             });
+        }
+    }
+
+    /// A finished episode resets (and moves the robot's terrain level); a running one moves its
+    /// heightfield window when near the edge. Then the observations are written.
+    fn finish_step(&mut self, ctx: &StepContext, base: &BaseState, obs: &mut [f32], critic_obs: &mut [f32]) {
+        if self.outcome.done {
             self.update_level(ctx);
             self.reset(ctx);
             let base = self.base_state();
             self.write_obs(ctx, &base, obs, critic_obs);
         } else {
-            if let Some(g) = &layout.terrain_window {
+            if let Some(g) = &ctx.layout.terrain_window {
                 if ctx.ground.needs_recentre(self.window, base.pos[0], base.pos[1], 3.0) {
                     self.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
                     ctx.ground.write_window(&mut self.data, g, self.window);
                 }
             }
-            self.write_obs(ctx, &base, obs, critic_obs);
+            self.write_obs(ctx, base, obs, critic_obs);
         }
         if !obs.iter().chain(critic_obs.iter()).all(|x| x.is_finite()) {
             self.fault_reset(ctx, obs, critic_obs);
