@@ -30,6 +30,8 @@ pub enum EnvError {
     Threads(usize, String),
     #[error("need at least one robot")]
     NoRobots,
+    #[error("state of {qpos} qpos and {qvel} qvel values given for a model with nq = {nq}, nv = {nv}")]
+    StateShape { qpos: usize, qvel: usize, nq: usize, nv: usize },
 }
 
 const SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-1";
@@ -161,6 +163,32 @@ impl VecEnv {
 
     pub fn num_robots(&self) -> usize {
         self.robots.len()
+    }
+
+    /// Puts one robot in a given physical state (MuJoCo qpos, qvel) and rewrites its
+    /// observations; its command, previous action and episode clock stay. For tests and
+    /// analysis (e.g. checking the mirror maps on real observations).
+    pub fn set_robot_state(&mut self, robot: usize, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+        let r = &mut self.robots[robot];
+        {
+            let mut w = mj::view_mut(&mut r.data);
+            if qpos.len() != w.qpos().len() || qvel.len() != w.qvel().len() {
+                return Err(EnvError::StateShape { qpos: qpos.len(), qvel: qvel.len(), nq: w.qpos().len(), nv: w.qvel().len() });
+            }
+            w.qpos().copy_from_slice(qpos);
+            w.qvel().copy_from_slice(qvel);
+        }
+        mj::forward(&mut r.data);
+        let (no, nc) = (self.num_obs, self.num_critic_obs);
+        let ctx = self.task.context(false);
+        let b = r.base_state();
+        r.write_obs(&ctx, &b, &mut self.obs[robot * no..(robot + 1) * no], &mut self.critic_obs[robot * nc..(robot + 1) * nc]);
+        Ok(())
+    }
+
+    /// Sets one robot's command (vx, vy, yaw rate) without resampling.
+    pub fn set_robot_command(&mut self, robot: usize, command: [f64; 3]) {
+        self.robots[robot].command[..3].copy_from_slice(&command);
     }
     pub fn config(&self) -> &EnvConfig {
         &self.task.cfg

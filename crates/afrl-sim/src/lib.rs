@@ -12,6 +12,7 @@ pub mod model;
 pub mod obs;
 pub mod render;
 pub mod rewards;
+pub mod symmetry;
 pub mod robot;
 
 pub use config::EnvConfig;
