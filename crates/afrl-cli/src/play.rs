@@ -133,8 +133,13 @@ pub fn prepare(
         bail!("--robots must be at least 1");
     }
     let base = crate::config_file::env_config(config)?;
-    let cfg = evaluation_config(&base, conditions, terrain, cmd, seconds, sim_dt, decimation, threads)?;
+    let mut cfg = evaluation_config(&base, conditions, terrain, cmd, seconds, sim_dt, decimation, threads)?;
     let actor = afrl_policy::Actor::load(policy)?;
+    // An actor with the 47 inputs plus exactly the scan's points is a height-scan policy: give
+    // it its scan rather than refusing it for want of a config that says so.
+    if !cfg.height_scan.actor && actor.num_obs() == afrl_sim::NUM_OBS + cfg.height_scan.num_points() {
+        cfg.height_scan.actor = true;
+    }
     check_actor(&cfg, &actor, &policy.display().to_string())?;
     Ok((cfg, actor))
 }
