@@ -240,16 +240,8 @@ impl Engine {
                 for r in 0..n {
                     state.degrees[r] = rule_degree(model, state, block, r);
                 }
-                state.order.clear();
-                state.order.extend((0..n).filter(|&r| is_gt(state.degrees[r], 0.0)));
-                let degrees = &state.degrees;
-                if matches!(block.activation, Activation::Highest { .. }) {
-                    state.order.sort_by(|&a, &b| degrees[b].total_cmp(&degrees[a]));
-                } else {
-                    state.order.sort_by(|&a, &b| degrees[a].total_cmp(&degrees[b]));
-                }
-                let take = rules.clamp(0, n as i64) as usize;
-                for k in 0..take.min(state.order.len()) {
+                rank_rules(&mut state.order, &state.degrees[..n], matches!(block.activation, Activation::Highest { .. }), rules, |d| is_gt(d, 0.0));
+                for k in 0..state.order.len() {
                     let r = state.order[k];
                     let d = state.degrees[r];
                     fire(state, r, d);
@@ -320,17 +312,8 @@ impl Engine {
                 for r in 0..n {
                     state.degrees[r] = rule_degree(model, state, block, r, compat);
                 }
-                state.order.clear();
-                state.order.extend((0..n).filter(|&r| state.degrees[r] > 0.0));
-                let degrees = &state.degrees;
-                // Stable sorts: ties in rule order, as pyfuzzylite's heap of (degree, index).
-                if matches!(block.activation, Activation::Highest { .. }) {
-                    state.order.sort_by(|&a, &b| degrees[b].total_cmp(&degrees[a]));
-                } else {
-                    state.order.sort_by(|&a, &b| degrees[a].total_cmp(&degrees[b]));
-                }
-                let take = rules.clamp(0, n as i64) as usize;
-                for k in 0..take.min(state.order.len()) {
+                rank_rules(&mut state.order, &state.degrees[..n], matches!(block.activation, Activation::Highest { .. }), rules, |d| d > 0.0);
+                for k in 0..state.order.len() {
                     let r = state.order[k];
                     let d = state.degrees[r];
                     fire(state, r, d);
@@ -535,3 +518,16 @@ fn trigger(model: &Model, state: &mut State, rule: &Rule, degree: f64, implicati
     }
 }
 
+/// Highest / Lowest activation: of the rules whose degree `keep` accepts, the `rules` of
+/// largest (smallest) degree, in that order. The sorts are stable, so ties stay in rule order
+/// (as pyfuzzylite's heap of (degree, index) and fuzzylite's priority queue order them).
+fn rank_rules(order: &mut Vec<usize>, degrees: &[f64], highest: bool, rules: i64, keep: impl Fn(f64) -> bool) {
+    order.clear();
+    order.extend((0..degrees.len()).filter(|&r| keep(degrees[r])));
+    if highest {
+        order.sort_by(|&a, &b| degrees[b].total_cmp(&degrees[a]));
+    } else {
+        order.sort_by(|&a, &b| degrees[a].total_cmp(&degrees[b]));
+    }
+    order.truncate(rules.clamp(0, degrees.len() as i64) as usize);
+}
