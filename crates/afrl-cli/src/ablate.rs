@@ -125,6 +125,9 @@ struct Plan {
     pipeline_path: PathBuf,
     sets: Vec<String>,
     transitions: u64,
+    /// (earlier variant, phases): this variant's first phases are that variant's, trained once
+    /// per seed and shared (same configs, iterations and overrides).
+    shares: Option<(usize, usize)>,
 }
 
 fn load(path: &Path, user_sets: &[String], root: &Path) -> Result<(AblationFile, Vec<Plan>)> {
@@ -166,7 +169,15 @@ fn load(path: &Path, user_sets: &[String], root: &Path) -> Result<(AblationFile,
             let cfg = crate::config_file::load_with_sets(Some(&ph.config), &sets).with_context(|| format!("variant `{}`, phase `{}`", v.name, ph.name))?;
             transitions += ph.iterations * (cfg.train.num_robots * cfg.ppo.num_steps_per_env) as u64;
         }
-        plans.push(Plan { name: v.name.clone(), pipeline, pipeline_path, sets, transitions });
+        // The longest run of leading phases identical to an earlier variant's.
+        let shares = plans
+            .iter()
+            .enumerate()
+            .filter(|(_, q): &(usize, &Plan)| q.sets == sets)
+            .map(|(u, q)| (u, q.pipeline.phase.iter().zip(&pipeline.phase).take_while(|(a, b)| a == b).count()))
+            .filter(|&(_, k)| k > 0)
+            .max_by_key(|&(_, k)| k);
+        plans.push(Plan { name: v.name.clone(), pipeline, pipeline_path, sets, transitions, shares });
     }
     if let Some(r) = &f.reference {
         if !plans.iter().any(|p| &p.name == r) {
@@ -187,7 +198,8 @@ pub fn run(a: AblateArgs) -> Result<()> {
     let (file, plans) = load(&a.config, &a.sets, &root)?;
     let budget = plans[0].transitions;
     for p in &plans {
-        println!("variant {:<28} {} phase(s), {:.1}M transitions", p.name, p.pipeline.phase.len(), p.transitions as f64 / 1e6);
+        let shared = p.shares.map_or(String::new(), |(u, k)| format!(", first {k} phase(s) shared with {}", plans[u].name));
+        println!("variant {:<28} {} phase(s), {:.1}M transitions{shared}", p.name, p.pipeline.phase.len(), p.transitions as f64 / 1e6);
     }
     if let Some(p) = plans.iter().find(|p| p.transitions != budget) {
         bail!("variant `{}` trains {} transitions, `{}` {}: an ablation compares variants under the same budget", p.name, p.transitions, plans[0].name, budget);
@@ -224,13 +236,29 @@ fn train_all(plans: &[Plan], seeds: &[u64], root: &Path, jobs: usize) -> Result<
             queue.push((p, s));
         }
     }
-    let mut running: Vec<(String, std::process::Child)> = Vec::new();
+    // A variant that shares leading phases waits for the variant that trains them (same seed).
+    let index = |name: &str| plans.iter().position(|p| p.name == name).unwrap();
+    let mut done: std::collections::HashSet<(usize, u64)> = std::collections::HashSet::new();
+    let mut running: Vec<(String, (usize, u64), std::process::Child)> = Vec::new();
     let mut failed = Vec::new();
-    let mut next = 0;
-    while next < queue.len() || !running.is_empty() {
-        while running.len() < jobs && next < queue.len() {
-            let (p, seed) = queue[next];
-            next += 1;
+    let mut waiting: Vec<(&Plan, u64)> = queue;
+    while !waiting.is_empty() || !running.is_empty() {
+        while running.len() < jobs {
+            let ready = waiting.iter().position(|(p, s)| p.shares.is_none_or(|(u, _)| done.contains(&(u, *s))));
+            let Some(k) = ready else { break };
+            let (p, seed) = waiting.remove(k);
+            let dir = seed_dir(root, &p.name, seed);
+            std::fs::create_dir_all(&dir)?;
+            if let Some((u, phases)) = p.shares {
+                for ph in &p.pipeline.phase[..phases] {
+                    let link = dir.join(&ph.name);
+                    if std::fs::symlink_metadata(&link).is_err() {
+                        let target = PathBuf::from("../..").join(&plans[u].name).join(format!("seed{seed}")).join(&ph.name);
+                        std::os::unix::fs::symlink(&target, &link).with_context(|| format!("linking {} to {}", link.display(), target.display()))?;
+                        eprintln!("{} seed {seed}: phase {} shared with {}", p.name, ph.name, plans[u].name);
+                    }
+                }
+            }
             let dir = seed_dir(root, &p.name, seed);
             std::fs::create_dir_all(&dir)?;
             let log = std::fs::OpenOptions::new().create(true).append(true).open(dir.join("train.log"))?;
@@ -249,15 +277,23 @@ fn train_all(plans: &[Plan], seeds: &[u64], root: &Path, jobs: usize) -> Result<
             }
             let child = cmd.stdout(log.try_clone()?).stderr(log).spawn().with_context(|| format!("starting {} seed {seed}", p.name))?;
             eprintln!("training {} seed {seed} (log: {})", p.name, dir.join("train.log").display());
-            running.push((format!("{} seed {seed}", p.name), child));
+            running.push((format!("{} seed {seed}", p.name), (index(&p.name), seed), child));
+        }
+        if running.is_empty() {
+            // What still waits depends on a run that failed.
+            for (p, s) in waiting.drain(..) {
+                failed.push(format!("{} seed {s} (its shared phases did not train)", p.name));
+            }
+            break;
         }
         std::thread::sleep(std::time::Duration::from_millis(500));
         let mut k = 0;
         while k < running.len() {
-            if let Some(status) = running[k].1.try_wait()? {
-                let (name, _) = running.remove(k);
+            if let Some(status) = running[k].2.try_wait()? {
+                let (name, job, _) = running.remove(k);
                 if status.success() {
                     eprintln!("{name}: trained");
+                    done.insert(job);
                 } else {
                     eprintln!("{name}: training failed ({status}); see its train.log");
                     failed.push(name);
@@ -268,7 +304,7 @@ fn train_all(plans: &[Plan], seeds: &[u64], root: &Path, jobs: usize) -> Result<
         }
         if crate::train::stop_requested() {
             // Ctrl-C reached the children too (same process group); they checkpoint and exit.
-            for (_, c) in running.iter_mut() {
+            for (_, _, c) in running.iter_mut() {
                 let _ = c.wait();
             }
             bail!("stopped; run the same command again to resume");

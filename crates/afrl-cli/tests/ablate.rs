@@ -24,6 +24,12 @@ iterations = 2
 name = "strict"
 config = "strict.toml"
 iterations = 2
+[[variant]]
+name = "two-phase"
+pipeline = "two.toml"
+[[variant]]
+name = "two-phase-b"
+pipeline = "two-b.toml"
 [eval]
 terrains = ["plane"]
 robots = 4
@@ -40,20 +46,31 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     std::fs::write(d.join("fixed.toml"), "[train]\niterations = 2\n").unwrap();
     std::fs::write(d.join("strict.toml"), "[train]\niterations = 2\n[env.rewards.scales]\norientation = -3.0\n").unwrap();
     std::fs::write(d.join("study.toml"), STUDY).unwrap();
+    // Two pipelines with the same first phase: it is trained once per seed and shared.
+    let phase = |name: &str, cfg: &str| format!("[[phase]]\nname = \"{name}\"\nconfig = \"{cfg}\"\niterations = 1\n");
+    std::fs::write(d.join("two.toml"), phase("first", "fixed.toml") + &phase("second", "strict.toml")).unwrap();
+    std::fs::write(d.join("two-b.toml"), phase("first", "fixed.toml") + &phase("second", "fixed.toml")).unwrap();
     let (code, out, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny"]);
     assert_eq!(code, 0, "{out}\n{err}");
     let root = d.join("runs/tiny");
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("ablation.json")).unwrap()).unwrap();
     assert_eq!(j["budget_transitions"], 2 * 8 * 8);
-    for v in ["fixed", "strict"] {
+    assert!(err.contains("two-phase-b seed 1: phase first shared with two-phase"), "{err}");
+    let link = std::fs::read_link(root.join("two-phase-b/seed1/first")).unwrap();
+    assert_eq!(link, PathBuf::from("../../two-phase/seed1/first"));
+    assert!(!std::fs::read_to_string(root.join("two-phase-b/seed1/train.log")).unwrap().contains("phase first: starting"), "the shared phase is not trained again");
+    for v in ["fixed", "strict", "two-phase", "two-phase-b"] {
         let seeds = j["variants"][v]["seeds"].as_array().unwrap();
         assert_eq!(seeds.len(), 2);
         for s in seeds {
             assert_eq!(s["finished"], true, "{s}");
             let sr = s["eval"]["plane"]["success_rate_mean"].as_f64().unwrap();
             assert!((0.0..=1.0).contains(&sr));
-            // 64 transitions per iteration: the level of 100 is reached at the second.
-            assert_eq!(s["iterations_to_level"], 2.0, "{s}");
+            // 64 transitions per iteration: the level of 100 is reached at the second (the
+            // two-phase runs restart their count in their second phase, so never reach it).
+            if !v.starts_with("two") {
+                assert_eq!(s["iterations_to_level"], 2.0, "{s}");
+            }
         }
     }
     // The two seeds are different runs.
@@ -78,7 +95,7 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("runs/tiny-jobs/ablation.json")).unwrap()).unwrap();
     assert!(j2["variants"]["strict"]["seeds"].as_array().unwrap().iter().all(|s| s["finished"] == true));
     // Budgets must match.
-    std::fs::write(d.join("unequal.toml"), STUDY.replacen("iterations = 2\n[eval]", "iterations = 3\n[eval]", 1)).unwrap();
+    std::fs::write(d.join("unequal.toml"), STUDY.replacen("config = \"strict.toml\"\niterations = 2", "config = \"strict.toml\"\niterations = 3", 1)).unwrap();
     let (code, _, err) = afrl_in(&d, &["ablate", "--config", "unequal.toml", "--check"]);
     assert_ne!(code, 0);
     assert!(err.contains("same budget"), "{err}");
