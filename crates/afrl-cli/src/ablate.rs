@@ -335,6 +335,8 @@ fn evaluate_all(file: &AblationFile, plans: &[Plan], root: &Path) -> Result<BTre
             let dir = seed_dir(root, &p.name, seed);
             let (mut rows, mut it0, mut t0) = (Vec::new(), 0.0, 0.0);
             let mut policy = None;
+            // The env config of the phase the policy comes from (its observation settings).
+            let mut policy_cfg = None;
             let mut finished = true;
             for ph in &p.pipeline.phase {
                 let pdir = dir.join(&ph.name);
@@ -350,10 +352,12 @@ fn evaluate_all(file: &AblationFile, plans: &[Plan], root: &Path) -> Result<BTre
                 let done = checkpoint_path(&pdir, ph.iterations);
                 if done.is_file() {
                     policy = Some(done);
+                    policy_cfg = Some(pdir.join("config.toml"));
                 } else {
                     finished = false;
                     if let afrl_method::phases::PhaseState::Started { checkpoint, .. } = afrl_method::phases::phase_state(&pdir) {
                         policy = Some(checkpoint);
+                        policy_cfg = Some(pdir.join("config.toml"));
                     }
                     break;
                 }
@@ -379,7 +383,7 @@ fn evaluate_all(file: &AblationFile, plans: &[Plan], root: &Path) -> Result<BTre
                                 Conditions::Nominal => ConditionSet::Nominal,
                                 Conditions::Randomized => ConditionSet::Randomized,
                             },
-                            config: Some(dir.join(&p.pipeline.phase[0].name).join("config.toml")).filter(|c| c.is_file()),
+                            config: policy_cfg.clone().filter(|c| c.is_file()),
                             threads: 0,
                         };
                         cache.insert(key.clone(), eval::evaluate(&spec)?);
