@@ -203,8 +203,12 @@ fn terrain_training_with_height_scan_runs_and_its_policy_plays() {
     let policy = runs.join("t/policy.safetensors");
     let (code, out, err) = afrl(&["play", "--policy", policy.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "0.5", "--robots", "1", "--json"]);
     assert_eq!(code, 0, "{err}: {out}");
-    // The same policy without the scan in the observation is refused with the reason.
-    let (code, _, err) = afrl(&["play", "--policy", policy.to_str().unwrap(), "--seconds", "0.5", "--robots", "1"]);
+    // Without the config, its 47 + 187 inputs say it is a height-scan policy: it gets its scan.
+    let (code, out, err) = afrl(&["play", "--policy", policy.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "0.5", "--robots", "1", "--json"]);
+    assert_eq!(code, 0, "{err}: {out}");
+    // A blind (47-input) policy in an env whose actor sees the scan is refused with the reason.
+    let blind = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/flat-walk/policy.safetensors");
+    let (code, _, err) = afrl(&["play", "--policy", blind.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--seconds", "0.5", "--robots", "1"]);
     assert_ne!(code, 0);
     assert!(err.contains("234 observations") && err.contains("height_scan"), "{err}");
 }
