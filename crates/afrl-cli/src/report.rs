@@ -131,6 +131,26 @@ struct Ablation {
     dir: PathBuf,
 }
 
+/// `a/b/../../c` as `c`: a path as the user would write it (lexically; no symlinks followed).
+fn tidy(p: &std::path::Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    if out.is_empty() {
+        PathBuf::from(".")
+    } else {
+        out.iter().collect()
+    }
+}
+
 fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect::<String>().split('-').filter(|p| !p.is_empty()).collect::<Vec<_>>().join("-")
 }
@@ -159,7 +179,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let base = a.config.parent().unwrap_or(std::path::Path::new(".")).to_path_buf();
     let rel = |p: &mut PathBuf| {
         if p.is_relative() {
-            *p = base.join(&*p);
+            *p = tidy(&base.join(&*p));
         }
     };
     for p in f.policy.iter_mut() {
