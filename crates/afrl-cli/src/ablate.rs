@@ -6,7 +6,7 @@
 //! iterations and against wall time). Rerun after a kill: finished training phases and
 //! evaluations are skipped, the interrupted phase resumes from its last checkpoint.
 
-use crate::eval::{self, ConditionSet, EvalSpec};
+use crate::eval::{ConditionSet, EvalCache, EvalSpec};
 use afrl_method::phases::{checkpoint_path, PhaseSpec, PipelineFile};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -365,31 +365,26 @@ fn evaluate_all(file: &AblationFile, plans: &[Plan], root: &Path) -> Result<BTre
             let mut eval = BTreeMap::new();
             if let Some(policy) = &policy {
                 // Evaluations are cached next to the run, keyed by policy file and terrain.
-                let cache_path = dir.join("eval.json");
-                let mut cache: BTreeMap<String, serde_json::Value> = std::fs::read_to_string(&cache_path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_default();
+                let mut cache = EvalCache::open(dir.join("eval.json"));
                 for terrain in &file.eval.terrains {
                     let key = format!("{}|{terrain}|{}x{}x{}|{:?}", policy.display(), file.eval.robots, file.eval.trials, file.eval.seconds, file.eval.conditions);
-                    if !cache.contains_key(&key) {
-                        eprintln!("evaluating {} seed {seed} on {terrain}", p.name);
-                        let spec = EvalSpec {
-                            policy: policy.clone(),
-                            terrain: terrain.clone(),
-                            robots: file.eval.robots,
-                            trials: file.eval.trials,
-                            seed: 0,
-                            cmd: [0.5, 0.0, 0.0],
-                            seconds: file.eval.seconds,
-                            conditions: match file.eval.conditions {
-                                Conditions::Nominal => ConditionSet::Nominal,
-                                Conditions::Randomized => ConditionSet::Randomized,
-                            },
-                            config: policy_cfg.clone().filter(|c| c.is_file()),
-                            threads: 0,
-                        };
-                        cache.insert(key.clone(), eval::evaluate(&spec)?);
-                        std::fs::write(&cache_path, serde_json::to_string_pretty(&cache)?)?;
-                    }
-                    eval.insert(terrain.clone(), cache[&key].clone());
+                    let spec = EvalSpec {
+                        policy: policy.clone(),
+                        terrain: terrain.clone(),
+                        robots: file.eval.robots,
+                        trials: file.eval.trials,
+                        seed: 0,
+                        cmd: [0.5, 0.0, 0.0],
+                        seconds: file.eval.seconds,
+                        conditions: match file.eval.conditions {
+                            Conditions::Nominal => ConditionSet::Nominal,
+                            Conditions::Randomized => ConditionSet::Randomized,
+                        },
+                        config: policy_cfg.clone().filter(|c| c.is_file()),
+                        threads: 0,
+                    };
+                    let r = cache.get_or_evaluate(&key, &spec, &format!("{} seed {seed} on {terrain}", p.name))?;
+                    eval.insert(terrain.clone(), r.clone());
                 }
             }
             seeds.push(SeedResult { seed, run_dir: dir, finished: finished && policy.is_some(), wall_time_s: t0, rows, eval });

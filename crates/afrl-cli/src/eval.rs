@@ -80,6 +80,32 @@ fn reachable_steps(cfg: &afrl_sim::EnvConfig) -> f64 {
     (((g.tile_size - g.platform_size) / 2.0) / g.step_width).floor().max(1.0)
 }
 
+/// Evaluation reports kept in a JSON file by a caller's key, so that a rerun (of `ablate`,
+/// `report`) evaluates only what is new. Written after every new entry, so a kill loses nothing.
+pub struct EvalCache {
+    path: PathBuf,
+    entries: std::collections::BTreeMap<String, serde_json::Value>,
+}
+
+impl EvalCache {
+    /// The cache at `path`; a missing or unreadable file starts it empty.
+    pub fn open(path: PathBuf) -> Self {
+        let entries = std::fs::read_to_string(&path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_default();
+        Self { path, entries }
+    }
+
+    /// The report under `key`, evaluating `spec` (after printing `what`) when there is none.
+    pub fn get_or_evaluate(&mut self, key: &str, spec: &EvalSpec, what: &str) -> Result<&serde_json::Value> {
+        if !self.entries.contains_key(key) {
+            eprintln!("evaluating {what}");
+            let r = evaluate(spec).map_err(|e| e.context(format!("evaluating {what}")))?;
+            self.entries.insert(key.to_string(), r);
+            std::fs::write(&self.path, serde_json::to_string_pretty(&self.entries)?)?;
+        }
+        Ok(&self.entries[key])
+    }
+}
+
 /// One evaluation: a policy on a terrain over seeded trials.
 #[derive(Clone, Debug)]
 pub struct EvalSpec {

@@ -118,11 +118,8 @@ fn metadata(actor: &afrl_policy::Actor) -> afrl_policy::onnx::Metadata {
 /// actions drive; both see the same observations; both states reset with the episode).
 fn check_onnx(actor: &afrl_policy::Actor, onnx: &std::path::Path, steps: usize) -> Result<f64> {
     let mut onnx_policy = OnnxPolicy::load(onnx)?;
-    let scan = actor.num_obs().saturating_sub(afrl_sim::NUM_OBS);
     let mut cfg = crate::play::evaluation_config(&afrl_sim::EnvConfig::default(), Default::default(), None, [0.5, 0.0, 0.0], steps as f64 * 0.02, None, None, 1)?;
-    if scan > 0 {
-        cfg.height_scan.actor = true;
-    }
+    crate::play::fit_height_scan(&mut cfg, actor);
     crate::play::check_actor(&cfg, actor, "the exported actor")?;
     let mut env = afrl_sim::VecEnv::new(cfg, 1, 0)?;
     env.set_fixed_command(Some([0.5, 0.0, 0.0]));

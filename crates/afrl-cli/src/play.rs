@@ -135,11 +135,7 @@ pub fn prepare(
     let base = crate::config_file::env_config(config)?;
     let mut cfg = evaluation_config(&base, conditions, terrain, cmd, seconds, sim_dt, decimation, threads)?;
     let actor = afrl_policy::Actor::load(policy)?;
-    // An actor with the 47 inputs plus exactly the scan's points is a height-scan policy: give
-    // it its scan rather than refusing it for want of a config that says so.
-    if !cfg.height_scan.actor && actor.num_obs() == afrl_sim::NUM_OBS + cfg.height_scan.num_points() {
-        cfg.height_scan.actor = true;
-    }
+    fit_height_scan(&mut cfg, &actor);
     check_actor(&cfg, &actor, &policy.display().to_string())?;
     Ok((cfg, actor))
 }
@@ -182,6 +178,14 @@ pub fn evaluation_config(
     cfg.episode_length_s = cfg.episode_length_s.max(seconds + 1.0);
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// An actor with the 47 inputs plus exactly the scan's points is a height-scan policy: give it
+/// its scan rather than refusing it for want of a config that says so.
+pub fn fit_height_scan(cfg: &mut afrl_sim::EnvConfig, actor: &afrl_policy::Actor) {
+    if !cfg.height_scan.actor && actor.num_obs() == afrl_sim::NUM_OBS + cfg.height_scan.num_points() {
+        cfg.height_scan.actor = true;
+    }
 }
 
 /// The actor must map this env's observations to its actions.

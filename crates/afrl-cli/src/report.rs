@@ -5,7 +5,7 @@
 //! the command, config, seed and machine that produced it. Evaluations are cached in the output
 //! folder, so a second run only redoes what changed.
 
-use crate::eval::{self, ConditionSet, EvalSpec};
+use crate::eval::{ConditionSet, EvalCache, EvalSpec};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Deserialize;
@@ -229,8 +229,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     }
 
     // Success-rate tables.
-    let cache_path = out_dir.join("eval-cache.json");
-    let mut cache: BTreeMap<String, serde_json::Value> = std::fs::read_to_string(&cache_path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_default();
+    let mut cache = EvalCache::open(out_dir.join("eval-cache.json"));
     let e = &f.eval;
     for t in &f.table {
         writeln!(md, "\n## {}\n", t.title)?;
@@ -251,14 +250,8 @@ pub fn run(a: ReportArgs) -> Result<()> {
             for terrain in &t.terrains {
                 for c in &t.conditions {
                     let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds);
-                    if !cache.contains_key(&key) {
-                        eprintln!("evaluating {n} on {terrain} ({c})");
-                        let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), threads: 0 };
-                        let r = eval::evaluate(&spec).with_context(|| format!("evaluating {n} on {terrain}"))?;
-                        cache.insert(key.clone(), r);
-                        std::fs::write(&cache_path, serde_json::to_string_pretty(&cache)?)?;
-                    }
-                    let r = &cache[&key];
+                    let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), threads: 0 };
+                    let r = cache.get_or_evaluate(&key, &spec, &format!("{n} on {terrain} ({c})"))?;
                     let g = |k: &str| 100.0 * r[k].as_f64().unwrap_or(f64::NAN);
                     row.push_str(&format!(" {:.0} ± {:.0} % / {:.0} % |", g("success_rate_mean"), g("success_rate_std"), g("traversal_rate_mean")));
                 }

@@ -8,6 +8,7 @@
 
 use crate::deploy_policy::DeployPolicy;
 use crate::play::{parse_cmd, PlayReport};
+use afrl_sim::math;
 use afrl_terrain::boxes::BoxTerrain;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -229,29 +230,10 @@ fn check_model(m: &MjModel, n: usize, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Unitree's `get_gravity_orientation`, kept as their script writes it (the loop is theirs).
 fn gravity_in_base(q: &[f64]) -> [f64; 3] {
     let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
     [2.0 * (-z * x + w * y), -2.0 * (z * y + w * x), 1.0 - 2.0 * (w * w + z * z)]
-}
-
-fn roll_pitch(q: &[f64]) -> (f64, f64) {
-    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
-    let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
-    let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
-    (roll, pitch)
-}
-
-/// World vector v in the base frame of quaternion q (w, x, y, z).
-fn to_base(q: &[f64], v: &[f64]) -> [f64; 3] {
-    let (w, x, y, z) = (q[0], -q[1], -q[2], -q[3]);
-    // Rotate by the conjugate: v' = v + 2 u x (u x v + w v), u = (x, y, z).
-    let u = [x, y, z];
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    let vv = [v[0], v[1], v[2]];
-    let t = cross(u, vv);
-    let t = [t[0] + w * vv[0], t[1] + w * vv[1], t[2] + w * vv[2]];
-    let t2 = cross(u, t);
-    [vv[0] + 2.0 * t2[0], vv[1] + 2.0 * t2[1], vv[2] + 2.0 * t2[2]]
 }
 
 #[derive(serde::Serialize)]
@@ -408,6 +390,7 @@ fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terr
         }
         let (qpos, qvel) = (d.qpos().to_vec(), d.qvel().to_vec());
         let quat = &qpos[3..7];
+        let q4: math::Quat = [quat[0], quat[1], quat[2], quat[3]];
         let phase = (counter as f64 * cfg.simulation_dt) % GAIT_PERIOD_S / GAIT_PERIOD_S;
         let g = gravity_in_base(quat);
         for k in 0..3 {
@@ -423,7 +406,8 @@ fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terr
         obs[9 + 3 * n] = (2.0 * std::f64::consts::PI * phase).sin() as f32;
         obs[10 + 3 * n] = (2.0 * std::f64::consts::PI * phase).cos() as f32;
         if let Some(s) = scan {
-            let yaw = (2.0 * (quat[0] * quat[3] + quat[1] * quat[2])).atan2(1.0 - 2.0 * (quat[2] * quat[2] + quat[3] * quat[3]));
+            // The scan turns with the heading, as in afrl's env.
+            let yaw = math::heading(q4);
             let (c, sn) = (yaw.cos(), yaw.sin());
             for (k, p) in scan_points.iter().enumerate() {
                 let (x, y) = (qpos[0] + c * p[0] - sn * p[1], qpos[1] + sn * p[0] + c * p[1]);
@@ -436,13 +420,13 @@ fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terr
             target[j] = action[j] as f64 * cfg.action_scale + cfg.default_angles[j];
         }
         // The paper's fall criterion, on the ground under the base.
-        let (roll, pitch) = roll_pitch(quat);
+        let (roll, pitch) = math::roll_pitch(q4);
         if qpos[2] - terrain.height_at(qpos[0]) < 0.3 || roll.abs() > 0.5 || pitch.abs() > 0.5 || !qpos.iter().all(|v| v.is_finite()) {
             fell = true;
             break;
         }
         upright_steps = counter;
-        let v = to_base(quat, &qvel[0..3]);
+        let v = math::rotate_inverse(q4, [qvel[0], qvel[1], qvel[2]]);
         err_sum += ((cmd[0] - v[0]).powi(2) + (cmd[1] - v[1]).powi(2)).sqrt();
         yaw_sum += (cmd[2] - qvel[5]).abs();
         samples += 1;
