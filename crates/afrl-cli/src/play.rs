@@ -3,6 +3,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -46,6 +47,10 @@ pub struct PlayArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Write every robot's base, feet and contacts at every policy step as CSV (until its fall),
+    /// to see where and how a policy fails.
+    #[arg(long)]
+    trace: Option<PathBuf>,
 }
 
 #[derive(Debug, serde::Serialize)]
@@ -211,7 +216,16 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let cmd = parse_cmd(&a.cmd)?;
     let conditions = Conditions { randomize: a.randomize, noise: a.noise, reset_noise: a.reset_noise };
     let (cfg, actor) = prepare(a.config.as_deref(), &a.policy, conditions, a.terrain.as_deref(), cmd, a.seconds, a.robots, a.sim_dt, a.decimation, a.threads)?;
-    let report = evaluate(cfg, actor, a.robots, a.seconds, cmd, a.seed)?;
+    let report = match &a.trace {
+        None => evaluate(cfg, actor, a.robots, a.seconds, cmd, a.seed)?,
+        Some(path) => {
+            let file = std::fs::File::create(path).with_context(|| format!("creating the trace file {}", path.display()))?;
+            let mut out = std::io::BufWriter::new(file);
+            let r = evaluate_traced(cfg, actor, a.robots, a.seconds, cmd, a.seed, Some(&mut out as &mut dyn Write))?;
+            out.flush().with_context(|| format!("writing {}", path.display()))?;
+            r
+        }
+    };
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -252,8 +266,42 @@ pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds
 
 /// Runs every robot for `seconds` with a fixed command; a robot is out from its first fall.
 pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usize, seconds: f64, cmd: [f64; 3], seed: u64) -> Result<PlayReport> {
+    evaluate_traced(cfg, actor, robots, seconds, cmd, seed, None)
+}
+
+/// Header of `--trace`'s CSV. Feet are the ankle-roll origins (the soles are 4.7 cm lower);
+/// `clear` is a foot's height above the ground under it, `fz`/`fx` its contact force (N).
+pub const TRACE_HEADER: &str = "robot,t,x,y,z,ground_z,roll,pitch,vx,l_x,l_z,l_clear,l_fz,l_fx,r_x,r_z,r_clear,r_fz,r_fx,ended";
+
+fn trace_row(out: &mut dyn std::io::Write, env: &afrl_sim::VecEnv, i: usize, t: f64, ended: bool) -> std::io::Result<()> {
+    let b = env.base_state(i);
+    let (roll, pitch) = afrl_sim::math::roll_pitch(b.quat);
+    let g = env.ground();
+    write!(out, "{i},{t:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{pitch:.4},{:.4}", b.pos[0], b.pos[1], b.pos[2], g.height(b.pos[0], b.pos[1]), b.lin_vel[0])?;
+    let (feet, forces) = (env.foot_positions(i), env.foot_forces(i));
+    for k in 0..2 {
+        let [x, y, z] = feet[k];
+        write!(out, ",{x:.4},{z:.4},{:.4},{:.1},{:.1}", z - g.height(x, y), forces[k][2], forces[k][0])?;
+    }
+    writeln!(out, ",{}", ended as u8)
+}
+
+/// [`evaluate`], writing [`TRACE_HEADER`]'s rows for each robot until it is out.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_traced(
+    cfg: afrl_sim::EnvConfig,
+    actor: afrl_policy::Actor,
+    robots: usize,
+    seconds: f64,
+    cmd: [f64; 3],
+    seed: u64,
+    mut trace: Option<&mut dyn std::io::Write>,
+) -> Result<PlayReport> {
     let (sim_dt, decimation) = (cfg.sim.dt, cfg.sim.decimation);
     let policy_dt = cfg.sim.policy_dt();
+    if let Some(out) = trace.as_deref_mut() {
+        writeln!(out, "{TRACE_HEADER}")?;
+    }
     let mut env = afrl_sim::VecEnv::new(cfg, robots, seed)?;
     env.set_fixed_command(Some(cmd));
     let mut policy = afrl_policy::BatchPolicy::new(actor, robots);
@@ -265,7 +313,7 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
     let mut alive_steps = vec![0usize; robots];
     let (mut err_sum, mut yaw_err_sum, mut err_n) = (0.0, 0.0, 0usize);
     let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
-    for _ in 0..steps {
+    for step in 0..steps {
         policy.act(env.obs(), &mut actions)?;
         env.step(&actions)?;
         policy.reset(env.dones());
@@ -278,7 +326,13 @@ pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usi
             if env.fell()[i] || env.dones()[i] {
                 alive[i] = false;
                 edge[i] = !env.fell()[i] && env.time_outs()[i];
+                if let Some(out) = trace.as_deref_mut() {
+                    trace_row(out, &env, i, (step + 1) as f64 * policy_dt, true)?;
+                }
                 continue;
+            }
+            if let Some(out) = trace.as_deref_mut() {
+                trace_row(out, &env, i, (step + 1) as f64 * policy_dt, false)?;
             }
             alive_steps[i] += 1;
             let b = env.base_state(i);

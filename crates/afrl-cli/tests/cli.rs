@@ -176,6 +176,42 @@ fn play_on_terrain_reports_height_gained() {
     assert!(err.contains("terrain.spec"), "{err}");
 }
 
+/// `--trace` writes every robot's rows until its fall, the last one marked, and changes nothing
+/// in the report; a trace path that cannot be created is a named error.
+#[test]
+fn play_trace_records_each_robot_until_it_falls() {
+    let p = zero_policy("trace");
+    let trace = tmp("trace.csv");
+    let args = ["play", "--policy", p.to_str().unwrap(), "--terrain", "stairs:0.1", "--seconds", "3", "--robots", "3", "--json"];
+    let (code, plain, err) = afrl(&args);
+    assert_eq!(code, 0, "{err}");
+    let mut with_trace = args.to_vec();
+    with_trace.extend(["--trace", trace.to_str().unwrap()]);
+    let (code, traced, err) = afrl(&with_trace);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(plain, traced, "tracing does not change the run");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[..3], ["robot", "t", "x"]);
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    for r in 0..3 {
+        let mine: Vec<&Vec<f64>> = rows.iter().filter(|row| row[0] == r as f64).collect();
+        // The zero policy falls within 3 s: rows up to the fall, the last one marked ended.
+        assert!(mine.len() > 5 && mine.len() < 150, "robot {r}: {} rows", mine.len());
+        assert_eq!(mine.last().unwrap()[col("ended")], 1.0);
+        assert!(mine[..mine.len() - 1].iter().all(|row| row[col("ended")] == 0.0));
+        assert!(mine.windows(2).all(|w| w[1][col("t")] > w[0][col("t")]));
+        // At the start the feet stand on the tile: ankle origins a few cm above the ground.
+        let first = mine[0];
+        assert!(first[col("l_clear")] > 0.0 && first[col("l_clear")] < 0.1, "{first:?}");
+    }
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--seconds", "1", "--robots", "1", "--trace", "/nonexistent-dir/t.csv"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("trace file /nonexistent-dir/t.csv"), "{err}");
+}
+
 #[test]
 fn bench_learner_reports_update_and_inference_time() {
     let (code, out, err) = afrl(&["bench", "learner", "--robots", "8", "--steps", "4", "--threads", "1", "--json"]);

@@ -27,13 +27,21 @@ pub struct TerrainControllerConfig {
     pub quantize: bool,
     /// Step height assumed on tiles without steps and off the tiles (0: flat ground).
     pub no_step_height_m: f64,
+    /// The outputs that set reward scales (default: all five, the paper's). A term left out
+    /// keeps the config's scale, which is what its `Method/terrain_<term>_*` scalars then show.
+    pub terms: Vec<RewardTerm>,
 }
 
 impl Default for TerrainControllerConfig {
     fn default() -> Self {
         let l = TerrainLevels::default();
-        Self { enabled: false, fll: String::new(), reference_m: l.reference_m, metres_per_level: l.metres_per_level, quantize: l.quantize, no_step_height_m: 0.0 }
+        Self { enabled: false, fll: String::new(), reference_m: l.reference_m, metres_per_level: l.metres_per_level, quantize: l.quantize, no_step_height_m: 0.0, terms: five_terms() }
     }
+}
+
+/// The controller's five terms, in the tables' order.
+pub fn five_terms() -> Vec<RewardTerm> {
+    TERRAIN_OUTPUTS.iter().map(|n| RewardTerm::from_name(n).expect("the controller's outputs are reward terms")).collect()
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -57,6 +65,12 @@ impl TerrainControllerConfig {
         positive("metres_per_level", self.metres_per_level)?;
         non_negative("reference_m", self.reference_m)?;
         non_negative("no_step_height_m", self.no_step_height_m)?;
+        let five = five_terms();
+        for t in &self.terms {
+            if !five.contains(t) {
+                return Err(afrl_validate::ConfigError::new("terms", t.name(), format!("not one of the controller's outputs {TERRAIN_OUTPUTS:?}")).into());
+            }
+        }
         Ok(())
     }
 
@@ -67,10 +81,7 @@ impl TerrainControllerConfig {
 
 /// Step height of a tile kind: the stair kinds' rise; None for tiles without steps.
 pub fn step_height(kind: &TileKind) -> Option<f64> {
-    match kind {
-        TileKind::StairsUp(h) | TileKind::StairsDown(h) | TileKind::StraightStairs(h) => Some(*h),
-        _ => None,
-    }
+    kind.step_height()
 }
 
 pub struct TerrainController {
@@ -129,6 +140,12 @@ impl TerrainController {
         }
         self.engine.process_batch(&mut self.batch);
         for (k, &(o, term)) in self.outputs.iter().enumerate() {
+            if !self.cfg.terms.contains(&term) {
+                for (i, c) in self.coefficients.iter_mut().enumerate() {
+                    c[k] = env.robot_reward_scale(i, term);
+                }
+                continue;
+            }
             for (i, (c, &v)) in self.column.iter_mut().zip(self.batch.output(o)).enumerate() {
                 // A NaN (no rule fired in a custom engine) keeps the config's scale.
                 *c = if v.is_finite() { v } else { env.reward_scale(term) };

@@ -120,3 +120,22 @@ fn per_robot_scales_survive_a_snapshot() {
         assert_eq!(env.rewards(), other.rewards());
     }
 }
+
+#[test]
+fn a_term_left_out_keeps_the_configs_scale() {
+    let mut env = VecEnv::new(on("stairs:0.15"), 2, 0).unwrap();
+    let kept = env.reward_scale(RewardTerm::FeetSwingHeight);
+    let four: Vec<RewardTerm> = ["lin_vel_z", "orientation", "hip_pos", "feet_air_time"].iter().map(|n| RewardTerm::from_name(n).unwrap()).collect();
+    let mut tc = TerrainController::new(TerrainControllerConfig { terms: four, ..enabled() }, &env).unwrap();
+    tc.update(&mut env).unwrap();
+    let want = engine_outputs(0.15);
+    for r in 0..2 {
+        let got = robot_scales(&env, r);
+        assert_eq!(&got[..4], &want[..4], "robot {r}: the four terms are the engine's");
+        assert_eq!(got[4], kept, "robot {r}: feet_swing_height keeps the config's scale");
+    }
+    assert_ne!(want[4], kept);
+    assert_eq!(tc.stats()[4], (kept, 0.0), "the log shows the scale in use");
+    let e = TerrainController::new(TerrainControllerConfig { terms: vec![RewardTerm::Alive], ..enabled() }, &env).err().unwrap().to_string();
+    assert!(e.contains("`terms`") && e.contains("alive"), "{e}");
+}

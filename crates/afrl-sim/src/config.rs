@@ -258,6 +258,10 @@ pub struct RewardConfig {
     pub soft_dof_pos_limit: f64,
     /// Swing foot height target of the ankle_roll origin (m).
     pub feet_swing_height_target: f64,
+    /// Raise the swing target by the rise of the stairs-up tile under the base, so that
+    /// feet_swing_height asks for feet that clear the next step rather than 0.08 m of lift
+    /// (a G1 walking with the flat target trips over risers above ~0.06 m; `docs/method.md`).
+    pub feet_swing_height_adds_rise: bool,
     /// Gait clock period (s); the right leg is offset by `gait_offset` of a period.
     pub gait_period: f64,
     pub gait_offset: f64,
@@ -277,6 +281,7 @@ impl Default for RewardConfig {
             base_height_target: 0.78,
             soft_dof_pos_limit: 0.9,
             feet_swing_height_target: 0.08,
+            feet_swing_height_adds_rise: false,
             gait_period: 0.8,
             gait_offset: 0.5,
             stance_fraction: 0.55,

@@ -616,6 +616,15 @@ impl Robot {
         }
     }
 
+    /// The stairs-up rise under the base when the swing target follows it, else 0.
+    fn rise_to_climb(&self, ctx: &StepContext, base: &BaseState) -> f64 {
+        if !ctx.cfg.rewards.feet_swing_height_adds_rise {
+            return 0.0;
+        }
+        let terrain = ctx.ground.terrain.as_ref();
+        terrain.and_then(|t| t.tile_at(base.pos[0], base.pos[1])).map_or(0.0, |t| t.kind.rise_to_climb())
+    }
+
     /// Σ scale × dt × term × (penalty multiplier where it applies); adds to the episode sums.
     fn reward(&mut self, ctx: &StepContext, base: &BaseState, m: &Measurements) -> f64 {
         let (r, layout) = (&ctx.cfg.rewards, &ctx.layout);
@@ -642,7 +651,7 @@ impl Robot {
             collisions: m.collisions,
             tracking_sigma: r.tracking_sigma,
             base_height_target: r.base_height_target,
-            swing_height_target: r.feet_swing_height_target,
+            swing_height_target: r.feet_swing_height_target + self.rise_to_climb(ctx, base),
         });
         let mut total = 0.0;
         let scales = self.own_scales.as_deref().unwrap_or(&ctx.scales);

@@ -186,3 +186,43 @@ fn a_saved_env_on_terrain_continues_bit_for_bit() {
     assert_eq!(env.terrain_levels(), other.terrain_levels());
 }
 
+
+/// feet_swing_height with `feet_swing_height_adds_rise`: on a stairs-up tile the target is the
+/// flat target plus the rise, so the reward changes by exactly scale × dt × Σ over swing feet of
+/// ((h − t − rise)² − (h − t)²); on tiles without a rise to climb it is the plain reward.
+#[test]
+fn the_swing_target_adds_the_rise_of_stairs_up() {
+    let actions: Vec<f32> = (0..2 * NUM_ACTIONS).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1).collect();
+    for (spec, rise) in [("stairs:0.15", 0.15), ("straight-stairs:0.12", 0.12), ("stairs-down:0.15", 0.0), ("flat", 0.0)] {
+        let mut plain_cfg = on(spec);
+        plain_cfg.rewards.only_positive = false;
+        let mut raised_cfg = plain_cfg.clone();
+        raised_cfg.rewards.feet_swing_height_adds_rise = true;
+        let (target, scale, dt) = (plain_cfg.rewards.feet_swing_height_target, plain_cfg.rewards.scales.feet_swing_height, plain_cfg.sim.policy_dt());
+        let mut plain = VecEnv::new(plain_cfg, 2, 5).unwrap();
+        let mut raised = VecEnv::new(raised_cfg, 2, 5).unwrap();
+        let mut swing_steps = 0;
+        for _ in 0..80 {
+            plain.step(&actions).unwrap();
+            raised.step(&actions).unwrap();
+            for r in 0..2 {
+                if plain.dones()[r] {
+                    continue;
+                }
+                let (feet, forces) = (plain.foot_positions(r), plain.foot_forces(r));
+                let mut want = 0.0;
+                for k in 0..2 {
+                    if forces[k].iter().map(|f| f * f).sum::<f64>().sqrt() > 1.0 {
+                        continue;
+                    }
+                    swing_steps += 1;
+                    let h = feet[k][2] - plain.ground().height(feet[k][0], feet[k][1]);
+                    want += (h - target - rise).powi(2) - (h - target).powi(2);
+                }
+                let got = (raised.rewards()[r] - plain.rewards()[r]) as f64;
+                assert!((got - scale * dt * want).abs() < 1e-5, "{spec}, robot {r}: reward changed by {got}, expected {}", scale * dt * want);
+            }
+        }
+        assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
+    }
+}

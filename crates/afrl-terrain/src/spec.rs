@@ -42,6 +42,23 @@ impl TileKind {
         }
     }
 
+    /// Step height of the stair kinds (their rise); None for tiles without steps.
+    pub fn step_height(&self) -> Option<f64> {
+        match *self {
+            TileKind::StairsUp(h) | TileKind::StairsDown(h) | TileKind::StraightStairs(h) => Some(h),
+            _ => None,
+        }
+    }
+
+    /// Rise that a robot walking out from the tile's spawn point must step *up*: the stairs-up
+    /// kinds' rise, 0 for every other tile (stairs down are stepped down, not over).
+    pub fn rise_to_climb(&self) -> f64 {
+        match *self {
+            TileKind::StairsUp(h) | TileKind::StraightStairs(h) => h,
+            _ => 0.0,
+        }
+    }
+
     /// The requested quantity (step height, height variation, grade, obstacle height).
     pub fn parameter(&self) -> f64 {
         match *self {
