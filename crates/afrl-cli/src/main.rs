@@ -16,6 +16,7 @@ mod render;
 mod report;
 mod eval;
 mod pipeline;
+mod processes;
 mod sim2sim;
 mod terrain_cmd;
 mod train;
@@ -121,7 +122,6 @@ fn main() {
         }
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+        processes::fail(&format!("{e:#}"));
     }
 }

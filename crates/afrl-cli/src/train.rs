@@ -3,7 +3,7 @@
 
 use crate::config_file::{self, ConfigFile};
 use crate::g1_task::G1Task;
-use afrl_ppo::{IterationStats, Learner};
+use afrl_ppo::{Collective, IterationStats, Learner};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -117,7 +117,11 @@ fn scalars(s: &IterationStats, transitions_total: f64, wall_s: f64) -> Vec<(Stri
 }
 
 pub fn run(a: TrainArgs) -> Result<()> {
-    // Where the run lives and which config it uses.
+    let comm = crate::processes::world();
+    let comm: &dyn Collective = comm.as_ref();
+    // Process 0 of a data-parallel job owns the run directory: it checks, writes the config,
+    // logs, evaluates and writes checkpoints; the others step their robots and follow.
+    let lead = comm.rank() == 0;
     let (root, cfg): (PathBuf, ConfigFile) = if let Some(ckpt) = &a.resume {
         let root = run_dir_of_checkpoint(ckpt)?;
         let cfg_path = a.config.clone().unwrap_or_else(|| root.join("config.toml"));
@@ -131,62 +135,77 @@ pub fn run(a: TrainArgs) -> Result<()> {
             bail!("--run-name `{name}` must be a plain directory name");
         }
         let root = PathBuf::from(&cfg.train.runs_dir).join(&name);
-        if root.join("config.toml").exists() {
+        if lead && root.join("config.toml").exists() {
             bail!("run directory {} already holds a run; pick another --run-name or --resume one of its checkpoints", root.display());
         }
         (root, cfg)
     };
     let run = RunDir { root };
-    std::fs::create_dir_all(run.checkpoints()).with_context(|| format!("creating {}", run.checkpoints().display()))?;
-    // A previous process killed mid-write may have left a temporary file; it was never a checkpoint.
-    for e in std::fs::read_dir(run.checkpoints())?.flatten() {
-        if e.path().extension().is_some_and(|x| x != "safetensors") {
-            let _ = std::fs::remove_file(e.path());
+    if lead {
+        std::fs::create_dir_all(run.checkpoints()).with_context(|| format!("creating {}", run.checkpoints().display()))?;
+        // A previous process killed mid-write may have left a temporary file; it was never a checkpoint.
+        for e in std::fs::read_dir(run.checkpoints())?.flatten() {
+            if e.path().is_file() && e.path().extension().is_some_and(|x| x != "safetensors") {
+                let _ = std::fs::remove_file(e.path());
+            }
         }
+        afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
     }
-    afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
 
     let t = &cfg.train;
-    let env = afrl_sim::VecEnv::new(cfg.env.clone(), t.num_robots, t.seed)?;
+    let k = comm.size();
+    if t.num_robots % k != 0 {
+        bail!("train.num_robots = {} does not split evenly over {k} processes", t.num_robots);
+    }
+    let share = comm.rank() * t.num_robots / k..(comm.rank() + 1) * t.num_robots / k;
+    let env = afrl_sim::VecEnv::new_share(cfg.env.clone(), t.num_robots, share, t.seed)?;
     let supervisor = if cfg.method.supervisor.enabled { Some(afrl_method::StabilitySupervisor::new(cfg.method.supervisor.clone(), &env)?) } else { None };
     let terrain_controller = if cfg.method.terrain_controller.enabled { Some(afrl_method::TerrainController::new(cfg.method.terrain_controller.clone(), &env)?) } else { None };
     let mut task = G1Task::new(env, supervisor, terrain_controller);
     let mut learner = Learner::for_env(cfg.ppo.clone(), &task)?;
+    learner.set_noise_stream(comm.rank());
     let (mut transitions_total, mut wall_before) = (0.0f64, 0.0f64);
     if let Some(ckpt) = &a.resume {
-        learner.load_checkpoint(ckpt, Some(&mut task)).with_context(|| format!("resuming from {}", ckpt.display()))?;
-        // Counters continue from the log, which has one line per finished iteration.
-        if let Ok(rows) = afrl_runlog::read_jsonl(&run.root.join("scalars.jsonl")) {
-            if let Some(last) = rows.iter().rev().find(|r| r.get("iteration").and_then(|v| v.as_u64()) == Some(learner.iteration)) {
-                transitions_total = last.get("Train/transitions").and_then(|v| v.as_f64()).unwrap_or(0.0);
-                wall_before = last.get("Train/wall_time_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+        resume(&mut learner, &mut task, ckpt, &run, comm).with_context(|| format!("resuming from {}", ckpt.display()))?;
+        if lead {
+            // Counters continue from the log, which has one line per finished iteration.
+            if let Ok(rows) = afrl_runlog::read_jsonl(&run.root.join("scalars.jsonl")) {
+                if let Some(last) = rows.iter().rev().find(|r| r.get("iteration").and_then(|v| v.as_u64()) == Some(learner.iteration)) {
+                    transitions_total = last.get("Train/transitions").and_then(|v| v.as_f64()).unwrap_or(0.0);
+                    wall_before = last.get("Train/wall_time_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+                }
             }
+            truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
         }
-        truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
-    } else if let Some(init) = &a.init_from {
-        let r = learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;
-        eprintln!(
-            "initialized from {}: {} tensors loaded{}{}",
-            init.display(),
-            r.loaded.len(),
-            if r.fresh.is_empty() { String::new() } else { format!(", fresh: {}", r.fresh.join(" ")) },
-            r.widened.iter().map(|(n, a, b)| format!(", {n} widened from {a} to {b} inputs (new ones zero)")).collect::<String>()
-        );
+    } else {
+        if let (Some(init), true) = (&a.init_from, lead) {
+            let r = learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;
+            eprintln!(
+                "initialized from {}: {} tensors loaded{}{}",
+                init.display(),
+                r.loaded.len(),
+                if r.fresh.is_empty() { String::new() } else { format!(", fresh: {}", r.fresh.join(" ")) },
+                r.widened.iter().map(|(n, a, b)| format!(", {n} widened from {a} to {b} inputs (new ones zero)")).collect::<String>()
+            );
+        }
+        learner.broadcast_weights(comm);
     }
-    let mut log = afrl_runlog::RunLog::open(&run.root)?;
+    let mut log = if lead { Some(afrl_runlog::RunLog::open(&run.root)?) } else { None };
 
     install_ctrlc();
     let stop = &STOP;
     let start_it = learner.iteration;
     let total = t.iterations;
     if start_it >= total {
-        println!("run {} is already at iteration {start_it} of {total}", run.root.display());
+        if lead {
+            println!("run {} is already at iteration {start_it} of {total}", run.root.display());
+        }
         return Ok(());
     }
     // A bar only on a terminal: piped or redirected (`afrl train > train.log`), a run prints a
     // line per iteration, as rsl_rl does, instead of nothing.
     let lines = a.quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let bar = if lines { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
+    let bar = if lines || !lead { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total) };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} it  {msg}  ETA {eta}")
             .unwrap()
@@ -204,50 +223,95 @@ pub fn run(a: TrainArgs) -> Result<()> {
             let std = learner.std();
             sup.set_action_std(std.iter().map(|&v| v as f64).sum::<f64>() / std.len() as f64);
         }
-        let s = learner.iterate(&mut task)?;
+        let comm_before = comm.seconds();
+        let s = learner.iterate_with(&mut task, comm)?;
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();
-        let mut row = scalars(&s, transitions_total, wall);
-        let ev = &cfg.train.eval;
-        if ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total) {
-            row.extend(evaluate_now(&learner, &cfg)?);
+        let interrupted = comm.any(stop.load(Ordering::SeqCst));
+        if let Some(log) = log.as_mut() {
+            let mut row = scalars(&s, transitions_total, wall);
+            if k > 1 {
+                row.push(("Perf/processes".into(), k as f64));
+                row.push(("Perf/collective_time".into(), comm.seconds() - comm_before));
+            }
+            let ev = &cfg.train.eval;
+            if ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total) {
+                row.extend(evaluate_now(&learner, &cfg)?);
+            }
+            log.log(s.iteration, &row)?;
+            let msg = format!(
+                "{:.0} trans/s  reward {}  ep len {}",
+                s.transitions_per_second,
+                s.mean_episode_return.map_or("-".into(), |r| format!("{r:.2}")),
+                s.mean_episode_length.map_or("-".into(), |l| format!("{l:.0}"))
+            );
+            if lines {
+                println!("it {} {msg}", s.iteration);
+            }
+            bar.set_message(msg);
+            bar.set_position(learner.iteration);
         }
-        log.log(s.iteration, &row)?;
-        let msg = format!(
-            "{:.0} trans/s  reward {}  ep len {}",
-            s.transitions_per_second,
-            s.mean_episode_return.map_or("-".into(), |r| format!("{r:.2}")),
-            s.mean_episode_length.map_or("-".into(), |l| format!("{l:.0}"))
-        );
-        if lines {
-            println!("it {} {msg}", s.iteration);
-        }
-        bar.set_message(msg);
-        bar.set_position(learner.iteration);
-        let interrupted = stop.load(Ordering::SeqCst);
         if learner.iteration % t.save_interval == 0 || learner.iteration == total || interrupted {
-            save(&learner, &task, &run, &mut log, t.keep_checkpoints)?;
+            save(&learner, &task, &run, log.as_mut(), t.keep_checkpoints, comm)?;
             saved_at = learner.iteration;
         }
         if interrupted {
-            bar.abandon_with_message(format!("interrupted; saved {}", run.checkpoint(saved_at).display()));
-            eprintln!("interrupted at iteration {}: resume with --resume {}", learner.iteration, run.checkpoint(saved_at).display());
+            if lead {
+                bar.abandon_with_message(format!("interrupted; saved {}", run.checkpoint(saved_at).display()));
+                eprintln!("interrupted at iteration {}: resume with --resume {}", learner.iteration, run.checkpoint(saved_at).display());
+            }
             std::process::exit(130);
         }
     }
     bar.finish();
-    log.flush()?;
-    let summary = serde_json::json!({
-        "run": run.root,
-        "iterations": learner.iteration,
-        "transitions": transitions_total,
-        "wall_time_s": wall_before + t0.elapsed().as_secs_f64(),
-        "policy": run.policy(),
-        "checkpoint": run.checkpoint(saved_at),
-    });
-    println!("{summary}");
+    if let Some(log) = log.as_mut() {
+        log.flush()?;
+        let summary = serde_json::json!({
+            "run": run.root,
+            "iterations": learner.iteration,
+            "transitions": transitions_total,
+            "wall_time_s": wall_before + t0.elapsed().as_secs_f64(),
+            "policy": run.policy(),
+            "checkpoint": run.checkpoint(saved_at),
+            "processes": k,
+        });
+        println!("{summary}");
+    }
     Ok(())
 }
+
+/// Where process `p` (≥ 1) of a data-parallel run keeps its part of checkpoint `it`.
+fn process_checkpoint(run: &RunDir, it: u64, p: usize) -> PathBuf {
+    run.checkpoints().join("processes").join(format!("model_{it}.process_{p}.safetensors"))
+}
+
+/// Loads a checkpoint: alone as before; in a job of K, process 0 reads every process's part
+/// (written by a job of the same K) and hands each its own.
+fn resume(learner: &mut Learner, task: &mut G1Task, ckpt: &Path, run: &RunDir, comm: &dyn Collective) -> Result<()> {
+    let k = comm.size();
+    if k == 1 {
+        return Ok(learner.load_checkpoint(ckpt, Some(task))?);
+    }
+    let parts = if comm.rank() == 0 {
+        let main = std::fs::read(ckpt).with_context(|| format!("reading {}", ckpt.display()))?;
+        let written_by = afrl_ppo::checkpoint::checkpoint_processes(&main).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt.display()))?;
+        if written_by != k {
+            bail!("{} was written by {written_by} process(es); resume it with {written_by}, not {k} (each holds its own robots)", ckpt.display());
+        }
+        let it = afrl_ppo::checkpoint::checkpoint_iteration(&main).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt.display()))?;
+        let mut parts = vec![main];
+        for p in 1..k {
+            let path = process_checkpoint(run, it, p);
+            parts.push(std::fs::read(&path).with_context(|| format!("reading process {p}'s part {}", path.display()))?);
+        }
+        Some(parts)
+    } else {
+        None
+    };
+    let mine = comm.scatter_bytes(parts);
+    Ok(learner.load_checkpoint_bytes(&mine, Some(task))?)
+}
+
 
 /// `[train.eval]`: the current deterministic policy on held-out nominal robots, per terrain.
 /// Its own wall time is logged as `Eval/seconds` (and is not part of `Train/wall_time_s`'s
@@ -289,9 +353,18 @@ fn set_linear_curriculum(task: &mut G1Task, cfg: &ConfigFile, iteration: u64) {
     task.env.set_linear_level(level.min(rows - 1));
 }
 
-fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: &mut afrl_runlog::RunLog, keep: usize) -> Result<()> {
+/// Every process's state into one checkpoint: process 0 writes the other processes' parts
+/// first and its own file last, so `model_N.safetensors` exists only once all parts do.
+fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: Option<&mut afrl_runlog::RunLog>, keep: usize, comm: &dyn Collective) -> Result<()> {
     let it = learner.iteration;
-    learner.save_checkpoint(&run.checkpoint(it), Some(task))?;
+    let parts = comm.gather_bytes(&learner.checkpoint_bytes(Some(task), comm.size())?);
+    let Some(log) = log else { return Ok(()) };
+    for (p, part) in parts.iter().enumerate().skip(1) {
+        let path = process_checkpoint(run, it, p);
+        std::fs::create_dir_all(path.parent().expect("in checkpoints/processes"))?;
+        afrl_ppo::checkpoint::write_atomic(&path, part)?;
+    }
+    afrl_ppo::checkpoint::write_atomic(&run.checkpoint(it), &parts[0])?;
     learner.export_actor(&run.policy())?;
     log.flush()?;
     if let Err(e) = crate::curves::write_curves(&run.root) {
@@ -302,6 +375,9 @@ fn save(learner: &Learner, task: &G1Task, run: &RunDir, log: &mut afrl_runlog::R
         let n = its.len();
         for old in its.into_iter().take(n.saturating_sub(keep + 1)) {
             let _ = std::fs::remove_file(run.checkpoint(old));
+            for p in 1..comm.size() {
+                let _ = std::fs::remove_file(process_checkpoint(run, old, p));
+            }
         }
     }
     Ok(())

@@ -13,6 +13,23 @@ use crate::runner::{Learner, RolloutState, VecEnv};
 use crate::PpoError;
 
 const FORMAT: &str = "afrl-ppo-checkpoint-1";
+const NOT_A_CHECKPOINT: &str = "not an afrl-ppo training checkpoint";
+
+/// The iteration a checkpoint was written at.
+pub fn checkpoint_iteration(buf: &[u8]) -> Result<u64, String> {
+    let (_, header) = SafeTensors::read_metadata(buf).map_err(|e| e.to_string())?;
+    let v = header.metadata().as_ref().and_then(|m| m.get("iteration")).ok_or("checkpoint metadata lacks iteration")?;
+    v.parse().map_err(|_| format!("checkpoint metadata iteration `{v}` is malformed"))
+}
+
+/// How many data-parallel processes wrote a checkpoint (1 for files that do not say).
+pub fn checkpoint_processes(buf: &[u8]) -> Result<usize, String> {
+    let (_, header) = SafeTensors::read_metadata(buf).map_err(|e| e.to_string())?;
+    match header.metadata().as_ref().and_then(|m| m.get("processes")) {
+        None => Ok(1),
+        Some(v) => v.parse().map_err(|_| format!("checkpoint metadata processes `{v}` is malformed")),
+    }
+}
 
 fn bytes(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
@@ -100,6 +117,12 @@ impl Learner {
     /// Full training state. With `env` (and an environment that supports snapshots) the
     /// rollout continues exactly where it stopped after `load_checkpoint`.
     pub fn save_checkpoint<E: VecEnv + ?Sized>(&self, path: &Path, env: Option<&E>) -> Result<(), PpoError> {
+        write_atomic(path, &self.checkpoint_bytes(env, 1)?)
+    }
+
+    /// `save_checkpoint`'s file contents; `processes` is recorded, so that a run of K
+    /// data-parallel processes resumes only with K (each holds its own robots' state).
+    pub fn checkpoint_bytes<E: VecEnv + ?Sized>(&self, env: Option<&E>, processes: usize) -> Result<Vec<u8>, PpoError> {
         let mut t = Tensors { list: Vec::new() };
         let all: Vec<usize> = (0..self.spec.params.len()).collect();
         self.weight_tensors(&mut t, &all);
@@ -115,6 +138,7 @@ impl Learner {
         meta.insert("optimizer.step".into(), self.adam.step.to_string());
         meta.insert("rng".into(), serde_json::to_string(&self.rng).map_err(|e| PpoError::Checkpoint(e.to_string()))?);
         meta.insert("config".into(), serde_json::to_string(&self.cfg).map_err(|e| PpoError::Checkpoint(e.to_string()))?);
+        meta.insert("processes".into(), processes.to_string());
         let env_state = env.and_then(|e| e.save_state());
         if let (Some(ro), Some(state)) = (&self.rollout, env_state) {
             let n = self.num_envs;
@@ -126,7 +150,7 @@ impl Learner {
             t.f32("rollout.episode_length", vec![n], &ro.episode_length);
             t.list.push(("env.state".into(), Dtype::U8, vec![state.len()], state));
         }
-        write_atomic(path, &t.serialize(meta)?)
+        t.serialize(meta)
     }
 
     /// Loads weights only (`--init-from`): optimizer, iteration and RNG stay fresh.
@@ -200,10 +224,22 @@ impl Learner {
     /// continues the same rollout; otherwise the next iteration starts with a reset.
     pub fn load_checkpoint<E: VecEnv + ?Sized>(&mut self, path: &Path, env: Option<&mut E>) -> Result<(), PpoError> {
         let buf = read(path)?;
+        let processes = checkpoint_processes(&buf).map_err(|e| PpoError::Checkpoint(format!("{}: {e}", path.display())))?;
+        if processes != 1 {
+            return Err(PpoError::Checkpoint(format!("{} was written by {processes} data-parallel processes; resume it with `mpirun -n {processes}`", path.display())));
+        }
+        self.load_checkpoint_bytes(&buf, env).map_err(|e| match e {
+            PpoError::Checkpoint(m) if m == NOT_A_CHECKPOINT => PpoError::Checkpoint(format!("{} is not an afrl-ppo training checkpoint", path.display())),
+            e => e,
+        })
+    }
+
+    /// `load_checkpoint` from the file's bytes (one process's part of a data-parallel run).
+    pub fn load_checkpoint_bytes<E: VecEnv + ?Sized>(&mut self, buf: &[u8], env: Option<&mut E>) -> Result<(), PpoError> {
         let (_, header) = SafeTensors::read_metadata(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
         if meta.get("format").map(String::as_str) != Some(FORMAT) {
-            return Err(PpoError::Checkpoint(format!("{} is not an afrl-ppo training checkpoint", path.display())));
+            return Err(PpoError::Checkpoint(NOT_A_CHECKPOINT.into()));
         }
         let get = |k: &str| meta.get(k).ok_or_else(|| PpoError::Checkpoint(format!("checkpoint metadata lacks {k}")));
         let parse_err = |k: &str| PpoError::Checkpoint(format!("checkpoint metadata {k} is malformed"));

@@ -10,11 +10,13 @@
 //! - [`ppo`]: Adam, gradient clipping, adaptive learning rate, the update loop.
 //! - [`runner`]: the `VecEnv` trait and the `Learner`.
 //! - [`checkpoint`]: save / resume / export.
+//! - [`collective`]: what data-parallel training needs from its processes (`Solo`: one).
 //! - [`bench`]: the learner benchmark behind `afrl bench learner`.
 //! - [`envs`]: a tiny vectorised control task used to prove learning.
 
 pub mod bench;
 pub mod checkpoint;
+pub mod collective;
 pub mod config;
 pub mod envs;
 pub mod fused;
@@ -29,6 +31,7 @@ pub mod runner;
 pub mod storage;
 
 pub use bench::{bench_learner, BenchResult};
+pub use collective::{Collective, Solo};
 pub use config::{Arch, PolicyConfig, PpoConfig, Schedule};
 pub use params::{Dims, ModelSpec};
 pub use runner::{IterationStats, Learner, Observations, StepResult, VecEnv};

@@ -8,6 +8,7 @@ use crate::config::{Arch, PpoConfig, Schedule};
 use crate::graph::{ppo_loss, Graph, LstmImpl};
 use crate::params::ModelSpec;
 use crate::storage::{MiniBatch, Storage};
+use crate::Collective;
 use crate::PpoError;
 
 /// Adam with PyTorch's defaults and update rule (β = 0.9, 0.999; ε = 1e-8 added to
@@ -92,15 +93,20 @@ pub struct UpdateStats {
 }
 
 /// One gradient step on one mini-batch; returns (surrogate, value, entropy, kl, grad norm).
+/// With several processes the KL that adapts the learning rate and the gradient are their
+/// means over the processes (each holds an equal share of the mini-batch), before clipping.
 #[allow(clippy::too_many_arguments)]
-pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl) -> Result<[f32; 5], PpoError> {
+pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, comm: &dyn Collective) -> Result<[f32; 5], PpoError> {
     let g = Graph::with_lstm(spec, params, device, true, lstm_impl);
     let loss = ppo_loss(&g, spec, mb, cfg);
-    let kl = mean_kl(&mb.old_mu, &mb.old_sigma, &loss.mu, &loss.sigma);
+    let mut kl = [mean_kl(&mb.old_mu, &mb.old_sigma, &loss.mu, &loss.sigma)];
+    comm.mean_f32(&mut kl);
+    let kl = kl[0];
     if cfg.schedule == Schedule::Adaptive {
         *lr = adapt_lr(*lr, kl, cfg);
     }
     let mut grads = g.gradients(spec, &loss.total);
+    comm.mean_f32(&mut grads);
     let norm = clip_grad_norm(&mut grads, cfg.max_grad_norm);
     if !(norm.is_finite() && loss.surrogate.is_finite() && loss.value.is_finite()) {
         return Err(PpoError::NonFinite(format!(
@@ -115,6 +121,23 @@ pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mu
 /// The whole update on a filled storage (returns already computed).
 #[allow(clippy::too_many_arguments)]
 pub fn update(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, storage: &Storage, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, rng: &mut impl Rng) -> Result<UpdateStats, PpoError> {
+    update_with(spec, params, adam, lr, storage, cfg, device, lstm_impl, rng, &crate::Solo)
+}
+
+/// [`update`] as one of `comm`'s processes; the losses reported are means over the processes.
+#[allow(clippy::too_many_arguments)]
+pub fn update_with(
+    spec: &ModelSpec,
+    params: &mut [f32],
+    adam: &mut Adam,
+    lr: &mut f32,
+    storage: &Storage,
+    cfg: &PpoConfig,
+    device: &Device,
+    lstm_impl: LstmImpl,
+    rng: &mut impl Rng,
+    comm: &dyn Collective,
+) -> Result<UpdateStats, PpoError> {
     let recurrent = spec.arch == Arch::Lstm;
     // Recurrent batches are the same every epoch (fixed env groups, as rsl_rl): build them once.
     let fixed = recurrent.then(|| storage.epoch_batches(true, cfg.num_mini_batches, rng));
@@ -130,13 +153,18 @@ pub fn update(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f3
             }
         };
         for mb in batches {
-            let r = train_step(spec, params, adam, lr, mb, cfg, device, lstm_impl)?;
+            let r = train_step(spec, params, adam, lr, mb, cfg, device, lstm_impl, comm)?;
             for (s, v) in sums.iter_mut().zip(r) {
                 *s += v as f64;
             }
             n += 1;
         }
     }
+    // Surrogate, value loss and entropy differ between processes; KL and norm already agree.
+    let mut local = [sums[0], sums[1], sums[2]];
+    comm.sum_f64(&mut local);
+    let k = comm.size() as f64;
+    sums[..3].iter_mut().zip(local).for_each(|(s, v)| *s = v / k);
     let m = |k: usize| (sums[k] / n as f64) as f32;
     Ok(UpdateStats { surrogate_loss: m(0), value_loss: m(1), entropy: m(2), kl: m(3), grad_norm: m(4), learning_rate: *lr, gradient_steps: n })
 }

@@ -12,7 +12,8 @@ use crate::graph::LstmImpl;
 use crate::inference::{net_step, Memory};
 use crate::linalg::join_halves;
 use crate::params::{Dims, ModelSpec};
-use crate::ppo::{update, Adam, UpdateStats};
+use crate::collective::{Collective, Solo};
+use crate::ppo::{update_with, Adam, UpdateStats};
 use crate::storage::Storage;
 use crate::PpoError;
 
@@ -180,8 +181,16 @@ impl Learner {
     }
 
     /// One iteration: collect `num_steps_per_env` transitions per environment, then update.
-    #[allow(clippy::needless_range_loop)]
     pub fn iterate<E: VecEnv + ?Sized>(&mut self, env: &mut E) -> Result<IterationStats, PpoError> {
+        self.iterate_with(env, &Solo)
+    }
+
+    /// [`Learner::iterate`] as one of `comm`'s processes, each stepping its own environments:
+    /// the update is the one a single process would make on all of them, and the returned
+    /// episode statistics and transitions are totals over the processes (the extras are
+    /// merged on process 0 only).
+    #[allow(clippy::needless_range_loop)]
+    pub fn iterate_with<E: VecEnv + ?Sized>(&mut self, env: &mut E, comm: &dyn Collective) -> Result<IterationStats, PpoError> {
         self.check_env(env)?;
         let t0 = Instant::now();
         let mut ro = match self.rollout.take() {
@@ -263,15 +272,21 @@ impl Learner {
         // advances the stored state here, so its critic sees that observation twice).
         let mut mem_c = ro.mem_c.clone();
         let last_values = net_step(spec, p, &spec.critic, &ro.critic_obs, n, mem_c.as_mut());
-        self.storage.compute_returns(&last_values, self.cfg.gamma, self.cfg.lam);
+        self.storage.compute_returns_with(&last_values, self.cfg.gamma, self.cfg.lam, comm);
         let collect_seconds = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let upd = update(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, &self.storage, &self.cfg, &self.device, self.lstm_impl, &mut self.rng)?;
+        let upd = update_with(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, &self.storage, &self.cfg, &self.device, self.lstm_impl, &mut self.rng, comm)?;
         let update_seconds = t1.elapsed().as_secs_f64();
         self.rollout = Some(ro);
         self.iteration += 1;
-        let transitions = n * self.cfg.num_steps_per_env;
+        let mut totals = [finished_ret, finished_len, episodes as f64, reward_sum, (n * self.cfg.num_steps_per_env) as f64];
+        comm.sum_f64(&mut totals);
+        let [finished_ret, finished_len, episodes, reward_sum, transitions] = totals;
+        let (episodes, transitions) = (episodes as usize, transitions as usize);
+        if comm.size() > 1 {
+            extras = merge_extras(comm, &extras);
+        }
         let std = self.std();
         Ok(IterationStats {
             iteration: self.iteration,
@@ -287,6 +302,19 @@ impl Learner {
             update_seconds,
             transitions_per_second: transitions as f64 / (collect_seconds + update_seconds),
         })
+    }
+
+    /// Draws the action noise of process `rank` from its own stream (process 0 keeps the
+    /// seed's, so one process trains exactly as without MPI).
+    pub fn set_noise_stream(&mut self, rank: usize) {
+        if rank > 0 {
+            self.rng = Pcg64::seed_from_u64(self.cfg.seed ^ (rank as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        }
+    }
+
+    /// Process 0's weights on every process (a fresh or `--init-from` start).
+    pub fn broadcast_weights(&mut self, comm: &dyn Collective) {
+        comm.broadcast_f32(&mut self.params);
     }
 
     fn check_obs(&self, obs: &[f32], critic_obs: &[f32]) -> Result<(), PpoError> {
@@ -318,3 +346,23 @@ impl Learner {
         net_step(&self.spec, &self.params, &self.spec.actor, obs, n, mem)
     }
 }
+
+/// Every process's (name, sum, count) extras summed by name on process 0.
+fn merge_extras(comm: &dyn Collective, local: &[(String, f64, usize)]) -> Vec<(String, f64, usize)> {
+    let mine = serde_json::to_vec(local).expect("extras serialize");
+    let mut merged = local.to_vec();
+    for (k, part) in comm.gather_bytes(&mine).into_iter().enumerate().skip(1) {
+        let theirs: Vec<(String, f64, usize)> = serde_json::from_slice(&part).unwrap_or_else(|e| panic!("extras from process {k}: {e}"));
+        for (name, sum, count) in theirs {
+            match merged.iter_mut().find(|x| x.0 == name) {
+                Some(x) => {
+                    x.1 += sum;
+                    x.2 += count;
+                }
+                None => merged.push((name, sum, count)),
+            }
+        }
+    }
+    merged
+}
+

@@ -8,6 +8,7 @@ use rand::Rng;
 
 use crate::inference::Memory;
 
+#[derive(Clone, Debug, PartialEq)]
 pub struct Storage {
     pub steps: usize,
     pub envs: usize,
@@ -134,7 +135,44 @@ impl Storage {
     /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
     /// then normalised over the whole batch (rsl_rl v1.0.2), with the unbiased std.
     #[allow(clippy::needless_range_loop)]
+    /// Environments `envs` of a filled storage, as the storage of a process that stepped only
+    /// those (what data-parallel processes each hold of one rollout).
+    pub fn share(&self, envs: std::ops::Range<usize>) -> Storage {
+        let (n, k) = (self.envs, envs.len());
+        let rows = |w: usize, v: &[f32]| -> Vec<f32> { (0..self.steps).flat_map(|t| v[(t * n + envs.start) * w..(t * n + envs.end) * w].to_vec()).collect() };
+        let mem = |m: &Option<Memory>| {
+            m.as_ref().map(|m| Memory { hidden: m.hidden, h: m.h[envs.start * m.hidden..envs.end * m.hidden].to_vec(), c: m.c[envs.start * m.hidden..envs.end * m.hidden].to_vec() })
+        };
+        Storage {
+            steps: self.steps,
+            envs: k,
+            num_obs: self.num_obs,
+            num_critic_obs: self.num_critic_obs,
+            num_actions: self.num_actions,
+            obs: rows(self.num_obs, &self.obs),
+            critic_obs: rows(self.num_critic_obs, &self.critic_obs),
+            actions: rows(self.num_actions, &self.actions),
+            rewards: rows(1, &self.rewards),
+            dones: (0..self.steps).flat_map(|t| self.dones[t * n + envs.start..t * n + envs.end].to_vec()).collect(),
+            values: rows(1, &self.values),
+            log_prob: rows(1, &self.log_prob),
+            mu: rows(self.num_actions, &self.mu),
+            sigma: self.sigma.clone(),
+            returns: rows(1, &self.returns),
+            advantages: rows(1, &self.advantages),
+            mem_a0: mem(&self.mem_a0),
+            mem_c0: mem(&self.mem_c0),
+            filled: self.filled,
+        }
+    }
+
     pub fn compute_returns(&mut self, last_values: &[f32], gamma: f32, lam: f32) {
+        self.compute_returns_with(last_values, gamma, lam, &crate::Solo)
+    }
+
+    /// GAE, then advantages normalized with the mean and std over every process's transitions
+    /// (two passes, as one process computes them), so K processes normalize like one.
+    pub fn compute_returns_with(&mut self, last_values: &[f32], gamma: f32, lam: f32, comm: &dyn crate::Collective) {
         let (steps, envs) = (self.steps, self.envs);
         for e in 0..envs {
             let mut adv = 0.0f32;
@@ -151,8 +189,12 @@ impl Storage {
         for i in 0..n {
             self.advantages[i] = self.returns[i] - self.values[i];
         }
-        let mean = self.advantages.iter().map(|&a| a as f64).sum::<f64>() / n as f64;
-        let var = self.advantages.iter().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
+        let mut first = [self.advantages.iter().map(|&a| a as f64).sum::<f64>(), n as f64];
+        comm.sum_f64(&mut first);
+        let (mean, count) = (first[0] / first[1], first[1]);
+        let mut second = [self.advantages.iter().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>()];
+        comm.sum_f64(&mut second);
+        let var = second[0] / (count.max(2.0) - 1.0);
         let std = var.sqrt() as f32;
         for a in &mut self.advantages {
             *a = (*a - mean as f32) / (std + 1e-8);

@@ -30,6 +30,8 @@ pub enum EnvError {
     Threads(usize, String),
     #[error("need at least one robot")]
     NoRobots,
+    #[error("robots {start}..{end} are not a share of a population of {total}")]
+    BadShare { start: usize, end: usize, total: usize },
     #[error("state of {qpos} qpos and {qvel} qvel values given for a model with nq = {nq}, nv = {nv}")]
     StateShape { qpos: usize, qvel: usize, nq: usize, nv: usize },
 }
@@ -94,10 +96,22 @@ pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, EnvError> {
 
 impl VecEnv {
     pub fn new(cfg: EnvConfig, num_robots: usize, seed: u64) -> Result<Self, EnvError> {
+        Self::new_share(cfg, num_robots, 0..num_robots, seed)
+    }
+
+    /// Robots `share` of a population of `total` (one data-parallel process's part): robot
+    /// `share.start + j` here is robot `share.start + j` of `VecEnv::new(cfg, total, seed)` —
+    /// its terrain column, start row and random streams come from its index in the population,
+    /// so they do not depend on how the population is split.
+    pub fn new_share(cfg: EnvConfig, total: usize, share: std::ops::Range<usize>, seed: u64) -> Result<Self, EnvError> {
         cfg.validate()?;
-        if num_robots == 0 {
+        if share.is_empty() {
             return Err(EnvError::NoRobots);
         }
+        if share.end > total {
+            return Err(EnvError::BadShare { start: share.start, end: share.end, total });
+        }
+        let num_robots = share.len();
         let ground = build_ground(&cfg)?;
         let model = build_model_on(&cfg, &ground)?;
         let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
@@ -122,10 +136,11 @@ impl VecEnv {
         let robots: Vec<Robot> = {
             let ctx = task.context(false);
             pool.install(|| {
-                (0..num_robots)
+                share
+                    .clone()
                     .into_par_iter()
                     .map(|i| {
-                        let col = i * cols / num_robots;
+                        let col = i * cols / total;
                         let level = (seed.wrapping_mul(6364136223846793005).wrapping_add(i as u64 * 1442695040888963407) >> 33) as usize % (max_init + 1);
                         Robot::new(i, model.clone(), &ctx, seed, level, col)
                     })
