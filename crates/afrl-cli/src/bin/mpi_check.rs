@@ -9,6 +9,8 @@ use afrl_ppo::ppo::update_with;
 use afrl_ppo::{Collective, Learner, PpoConfig, Solo};
 
 const TOLERANCE: f32 = 1e-5;
+/// Parameters of the default flat task's G1 LSTM actor-critic (counted in a checkpoint of `afrl train`).
+const G1_PARAMETERS: usize = 63_225;
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
@@ -44,6 +46,19 @@ fn main() {
     let lr_equal = (lr - full.learning_rate).abs() <= f32::EPSILON * full.learning_rate;
     let ok = param_diff <= TOLERANCE && adv_diff <= TOLERANCE && lr_equal;
     let all_ok = !world.any(!ok);
+    // The cost of one gradient all-reduce of this size and of the G1 actor-critic's 63,225.
+    let time_sum = |len: usize| {
+        let mut buf = vec![1.0f32; len];
+        world.sum_f32(&mut buf);
+        let t0 = std::time::Instant::now();
+        let reps = 50;
+        for _ in 0..reps {
+            world.sum_f32(&mut buf);
+        }
+        t0.elapsed().as_secs_f64() / reps as f64
+    };
+    let allreduce_here = time_sum(full.params.len());
+    let allreduce_g1 = time_sum(G1_PARAMETERS);
     if rank == 0 {
         println!(
             "{}",
@@ -59,6 +74,10 @@ fn main() {
                 "learning_rate_split": lr,
                 "tolerance": TOLERANCE,
                 "equal": all_ok,
+                "parameters": full.params.len(),
+                "allreduce_s": allreduce_here,
+                "g1_parameters": G1_PARAMETERS,
+                "g1_allreduce_s": allreduce_g1,
             })
         );
     }
