@@ -42,6 +42,12 @@ impl afrl_ppo::VecEnv for G1Task {
         afrl_sim::NUM_ACTIONS
     }
 
+    fn mirror(&self) -> Option<afrl_ppo::MirrorMaps> {
+        let m = afrl_sim::symmetry::Mirror::for_config(self.env.config());
+        let map = |p: afrl_sim::symmetry::SignedPermutation| afrl_ppo::SignedMap { index: p.index, sign: p.sign };
+        Some(afrl_ppo::MirrorMaps { obs: map(m.actor_obs), critic_obs: map(m.critic_obs), actions: map(m.actions) })
+    }
+
     fn reset(&mut self) -> afrl_ppo::Observations {
         self.env.reset_all();
         afrl_ppo::Observations { obs: self.env.obs().to_vec(), critic_obs: self.env.critic_obs().to_vec() }

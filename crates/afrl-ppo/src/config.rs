@@ -16,6 +16,18 @@ pub enum Arch {
     Mlp,
 }
 
+/// Use of the environment's left-right symmetry in the update (`docs/learner.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Symmetry {
+    /// The batch as collected.
+    #[default]
+    None,
+    /// Every trajectory also enters the batch mirrored (observations, actions and the old
+    /// policy's mean through the env's maps; advantages and returns unchanged).
+    Augment,
+}
+
 /// Learning-rate schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -77,6 +89,7 @@ pub struct PpoConfig {
     /// Seed of the learner's RNG (action noise, parameter initialisation).
     pub seed: u64,
     pub policy: PolicyConfig,
+    pub symmetry: Symmetry,
 }
 
 impl Default for PpoConfig {
@@ -99,6 +112,7 @@ impl Default for PpoConfig {
             max_grad_norm: 1.0,
             seed: 1,
             policy: PolicyConfig::default(),
+            symmetry: Symmetry::None,
         }
     }
 }

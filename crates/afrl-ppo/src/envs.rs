@@ -83,6 +83,12 @@ impl VecEnv for PointMass {
         self.observe()
     }
 
+    /// The task is symmetric under x -> -x: offsets, velocities and forces flip their x.
+    fn mirror(&self) -> Option<crate::MirrorMaps> {
+        let flip_x = |n: usize| crate::SignedMap { index: (0..n).collect(), sign: (0..n).map(|i| if i % 2 == 0 { -1.0 } else { 1.0 }).collect() };
+        Some(crate::MirrorMaps { obs: flip_x(2), critic_obs: flip_x(4), actions: flip_x(2) })
+    }
+
     fn step(&mut self, actions: &[f32]) -> StepResult {
         let n = self.n;
         let mut rewards = vec![0.0; n];

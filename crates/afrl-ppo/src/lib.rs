@@ -7,6 +7,7 @@
 //! - [`lstm`], [`fused`]: fused CPU LSTM / whole-network forward and backward used by the
 //!   training graph on CPUs.
 //! - [`storage`]: rollout buffers, GAE, padded recurrent mini-batches.
+//! - [`mirror`]: symmetry augmentation of a rollout through the env's mirror maps.
 //! - [`ppo`]: Adam, gradient clipping, adaptive learning rate, the update loop.
 //! - [`runner`]: the `VecEnv` trait and the `Learner`.
 //! - [`checkpoint`]: save / resume / export.
@@ -25,6 +26,7 @@ pub mod inference;
 mod kernels;
 mod linalg;
 pub mod lstm;
+pub mod mirror;
 pub mod params;
 pub mod ppo;
 pub mod runner;
@@ -32,7 +34,8 @@ pub mod storage;
 
 pub use bench::{bench_learner, BenchResult};
 pub use collective::{Collective, Solo};
-pub use config::{Arch, PolicyConfig, PpoConfig, Schedule};
+pub use config::{Arch, PolicyConfig, PpoConfig, Schedule, Symmetry};
+pub use mirror::{MirrorMaps, SignedMap};
 pub use params::{Dims, ModelSpec};
 pub use runner::{IterationStats, Learner, Observations, StepResult, VecEnv};
 

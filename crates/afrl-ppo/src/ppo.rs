@@ -69,6 +69,16 @@ pub fn mean_kl(old_mu: &[f32], old_sigma: &[f32], mu: &[f32], sigma: &[f32]) -> 
     (total / n.max(1) as f64) as f32
 }
 
+/// `mean_kl` over the mini-batch's collected transitions (its mirrored twins left out).
+fn collected_kl(mb: &MiniBatch, mu: &[f32], sigma: &[f32]) -> f32 {
+    if mb.twin.is_empty() {
+        return mean_kl(&mb.old_mu, &mb.old_sigma, mu, sigma);
+    }
+    let a = sigma.len();
+    let keep = |v: &[f32]| -> Vec<f32> { v.chunks_exact(a).zip(&mb.twin).filter(|(_, &t)| !t).flat_map(|(r, _)| r.to_vec()).collect() };
+    mean_kl(&keep(&mb.old_mu), &mb.old_sigma, &keep(mu), sigma)
+}
+
 /// rsl_rl's adaptive rule.
 pub fn adapt_lr(lr: f32, kl: f32, cfg: &PpoConfig) -> f32 {
     if kl > 2.0 * cfg.desired_kl {
@@ -99,7 +109,7 @@ pub struct UpdateStats {
 pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, comm: &dyn Collective) -> Result<[f32; 5], PpoError> {
     let g = Graph::with_lstm(spec, params, device, true, lstm_impl);
     let loss = ppo_loss(&g, spec, mb, cfg);
-    let mut kl = [mean_kl(&mb.old_mu, &mb.old_sigma, &loss.mu, &loss.sigma)];
+    let mut kl = [collected_kl(mb, &loss.mu, &loss.sigma)];
     comm.mean_f32(&mut kl);
     let kl = kl[0];
     if cfg.schedule == Schedule::Adaptive {

@@ -7,7 +7,8 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
-use crate::config::{Arch, PpoConfig};
+use crate::config::{Arch, PpoConfig, Symmetry};
+use crate::mirror::MirrorMaps;
 use crate::graph::LstmImpl;
 use crate::inference::{net_step, Memory};
 use crate::linalg::join_halves;
@@ -57,6 +58,10 @@ pub trait VecEnv {
     }
     fn load_state(&mut self, _state: &[u8]) -> Result<(), String> {
         Err("this environment cannot restore a snapshot".into())
+    }
+    /// Left-right mirror maps of the observations and actions (`ppo.symmetry = "augment"`).
+    fn mirror(&self) -> Option<MirrorMaps> {
+        None
     }
 }
 
@@ -276,7 +281,18 @@ impl Learner {
         let collect_seconds = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let upd = update_with(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, &self.storage, &self.cfg, &self.device, self.lstm_impl, &mut self.rng, comm)?;
+        let mirrored;
+        let batch = match self.cfg.symmetry {
+            Symmetry::None => &self.storage,
+            Symmetry::Augment => {
+                let maps = env.mirror().ok_or_else(|| PpoError::Env("ppo.symmetry = \"augment\" needs an environment that provides mirror maps".into()))?;
+                let d = self.spec.dims;
+                maps.check(d.num_obs, d.num_critic_obs, d.num_actions).map_err(PpoError::Env)?;
+                mirrored = self.storage.with_mirror(&maps);
+                &mirrored
+            }
+        };
+        let upd = update_with(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, batch, &self.cfg, &self.device, self.lstm_impl, &mut self.rng, comm)?;
         let update_seconds = t1.elapsed().as_secs_f64();
         self.rollout = Some(ro);
         self.iteration += 1;

@@ -34,6 +34,8 @@ pub struct Storage {
     pub mem_a0: Option<Memory>,
     pub mem_c0: Option<Memory>,
     pub filled: usize,
+    /// Odd environments are the mirrored twins of the even ones (`Storage::with_mirror`).
+    pub mirrored: bool,
 }
 
 /// One mini-batch, ready for the loss. Recurrent batches are padded time-major sequences
@@ -54,6 +56,10 @@ pub struct MiniBatch {
     pub values: Vec<f32>,
     pub old_mu: Vec<f32>,
     pub old_sigma: Vec<f32>,
+    /// Per transition: a mirrored twin (empty: none are). The KL that adapts the learning rate
+    /// is measured on the collected transitions only; a twin's old mean is the mirror of its
+    /// original's, not the old policy's own output, so it would read as change.
+    pub twin: Vec<bool>,
 }
 
 impl MiniBatch {
@@ -112,6 +118,7 @@ impl Storage {
             mem_a0: None,
             mem_c0: None,
             filled: 0,
+            mirrored: false,
         }
     }
 
@@ -163,6 +170,7 @@ impl Storage {
             mem_a0: mem(&self.mem_a0),
             mem_c0: mem(&self.mem_c0),
             filled: self.filled,
+            mirrored: self.mirrored && envs.start % 2 == 0,
         }
     }
 
@@ -210,6 +218,9 @@ impl Storage {
             mb.advantages.push(self.advantages[i]);
             mb.returns.push(self.returns[i]);
             mb.values.push(self.values[i]);
+            if self.mirrored {
+                mb.twin.push((i % self.envs) % 2 == 1);
+            }
         }
         mb.old_sigma = self.sigma.clone();
     }
@@ -230,6 +241,7 @@ impl Storage {
             values: Vec::new(),
             old_mu: Vec::new(),
             old_sigma: Vec::new(),
+            twin: Vec::new(),
         }
     }
 
