@@ -120,7 +120,6 @@ impl Storage {
             advantages: same(&self.advantages),
             mem_a0: twin_memory(&self.mem_a0),
             mem_c0: twin_memory(&self.mem_c0),
-            filled: self.filled,
             mirrored: true,
         }
     }

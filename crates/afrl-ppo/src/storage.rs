@@ -33,7 +33,6 @@ pub struct Storage {
     /// where the state is zero by construction).
     pub mem_a0: Option<Memory>,
     pub mem_c0: Option<Memory>,
-    pub filled: usize,
     /// Odd environments are the mirrored twins of the even ones (`Storage::with_mirror`).
     pub mirrored: bool,
 }
@@ -117,7 +116,6 @@ impl Storage {
             advantages: vec![0.0; n],
             mem_a0: None,
             mem_c0: None,
-            filled: 0,
             mirrored: false,
         }
     }
@@ -136,7 +134,6 @@ impl Storage {
         Self::row(&mut self.values, t, 1, e).copy_from_slice(values);
         Self::row(&mut self.log_prob, t, 1, e).copy_from_slice(log_prob);
         Self::row(&mut self.mu, t, self.num_actions, e).copy_from_slice(mu);
-        self.filled = t + 1;
     }
 
     /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
@@ -169,7 +166,6 @@ impl Storage {
             advantages: rows(1, &self.advantages),
             mem_a0: mem(&self.mem_a0),
             mem_c0: mem(&self.mem_c0),
-            filled: self.filled,
             mirrored: self.mirrored && envs.start % 2 == 0,
         }
     }
