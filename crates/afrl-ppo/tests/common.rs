@@ -46,3 +46,26 @@ pub fn filled_storage(spec: &ModelSpec, params: &[f32], steps: usize, envs: usiz
     s.compute_returns(&last, 0.99, 0.95);
     s
 }
+
+/// Mean return of complete point-mass evaluation episodes (256 robots, seed 99) with the
+/// deterministic (mean) action.
+pub fn evaluate_point_mass(l: &afrl_ppo::Learner, episode: u32) -> f32 {
+    use afrl_ppo::VecEnv;
+    let mut env = afrl_ppo::envs::PointMass::new(256, episode, 99);
+    let mut o = env.reset();
+    let mut mem = l.spec.actor.lstm.as_ref().map(|h| Memory::zeros(256, h.hidden));
+    let (mut total, mut alive) = (vec![0.0f32; 256], vec![true; 256]);
+    for _ in 0..episode {
+        let a = l.act_inference(&o.obs, mem.as_mut());
+        let s = env.step(&a);
+        for e in 0..256 {
+            if alive[e] {
+                total[e] += s.rewards[e];
+                alive[e] = !s.dones[e];
+            }
+        }
+        o.obs = s.obs;
+    }
+    total.iter().sum::<f32>() / 256.0
+}
+

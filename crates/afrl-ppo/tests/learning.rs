@@ -1,7 +1,8 @@
 //! The learner actually learns: an LSTM policy on the point-mass task (the actor sees no
 //! velocity, so it must use its memory to stop on the goal).
+mod common;
 use afrl_ppo::envs::PointMass;
-use afrl_ppo::{Learner, PolicyConfig, PpoConfig, VecEnv};
+use afrl_ppo::{Learner, PolicyConfig, PpoConfig};
 
 const ENVS: usize = 64;
 const EPISODE: u32 = 50;
@@ -15,25 +16,8 @@ fn config() -> PpoConfig {
     }
 }
 
-/// Mean return of complete evaluation episodes with the deterministic (mean) action.
 fn evaluate(l: &Learner) -> f32 {
-    let mut env = PointMass::new(256, EPISODE, 99);
-    let mut o = env.reset();
-    let mut mem = l.spec.actor.lstm.as_ref().map(|h| afrl_ppo::inference::Memory::zeros(256, h.hidden));
-    let mut total = vec![0.0f32; 256];
-    let mut alive = vec![true; 256];
-    for _ in 0..EPISODE {
-        let a = l.act_inference(&o.obs, mem.as_mut());
-        let s = env.step(&a);
-        for e in 0..256 {
-            if alive[e] {
-                total[e] += s.rewards[e];
-                alive[e] = !s.dones[e];
-            }
-        }
-        o.obs = s.obs;
-    }
-    total.iter().sum::<f32>() / 256.0
+    common::evaluate_point_mass(l, EPISODE)
 }
 
 #[test]

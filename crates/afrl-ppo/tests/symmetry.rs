@@ -1,6 +1,7 @@
 //! Symmetry augmentation (`ppo.symmetry = "augment"`) on the point-mass task, which is
 //! symmetric under x -> -x: the mirrored batch is the rollout plus its mirror image, and
 //! training on it makes the policy more symmetric while it still learns.
+mod common;
 use afrl_ppo::envs::PointMass;
 use afrl_ppo::inference::Memory;
 use afrl_ppo::{Learner, PolicyConfig, PpoConfig, Symmetry, VecEnv};
@@ -47,24 +48,8 @@ fn a_mirrored_storage_holds_each_trajectory_and_its_twin() {
     assert_eq!(back.obs[twin_of_twin..twin_of_twin + 2], s.obs[(t * s.envs + e) * 2..(t * s.envs + e) * 2 + 2]);
 }
 
-/// Mean return of complete evaluation episodes with the deterministic (mean) action.
 fn evaluate(l: &Learner) -> f32 {
-    let mut env = PointMass::new(256, 50, 99);
-    let mut o = env.reset();
-    let mut mem = l.spec.actor.lstm.as_ref().map(|h| Memory::zeros(256, h.hidden));
-    let (mut total, mut alive) = (vec![0.0f32; 256], vec![true; 256]);
-    for _ in 0..50 {
-        let a = l.act_inference(&o.obs, mem.as_mut());
-        let s = env.step(&a);
-        for e in 0..256 {
-            if alive[e] {
-                total[e] += s.rewards[e];
-                alive[e] = !s.dones[e];
-            }
-        }
-        o.obs = s.obs;
-    }
-    total.iter().sum::<f32>() / 256.0
+    common::evaluate_point_mass(l, 50)
 }
 
 /// Mean |mu(M o) - M mu(o)| of the first step from a zero memory, over a grid of offsets.
