@@ -3,10 +3,14 @@
 //!
 //! Each environment's trajectory gets a mirrored twin: observations, critic observations,
 //! actions and the old policy's mean pass through the maps; rewards, dones, values, returns and
-//! advantages are the original's (a mirrored world earns the same). The old log-probability is
-//! recomputed for the mirrored action under the mirrored mean, so the PPO ratio and the KL use
-//! one consistent old distribution; the learning rate adapts to the KL of the collected
-//! transitions only (`MiniBatch::twin`). An LSTM has no mirrored hidden state, so a twin whose
+//! advantages are the original's (a mirrored world earns the same). A twin's action was, in
+//! effect, drawn from the mirrored behaviour policy N(M mu, M sigma), under which it is exactly
+//! as likely as the original action under N(mu, sigma): the twin keeps the original's old
+//! log-probability (rsl_rl's choice), so its PPO ratio is a true importance weight. Two other
+//! choices failed (`docs/learner.md`): the density under N(M mu, sigma) gave ratios of exp(100)
+//! once the G1's left and right stds drifted apart, and the current policy's own density for
+//! the mirrored history destabilized even the point-mass task. The learning rate adapts to the
+//! KL of the collected transitions only (`MiniBatch::twin`). An LSTM has no mirrored hidden state, so a twin whose
 //! trajectory started in the previous rollout starts from the original's stored state — the
 //! approximation this method makes for recurrent policies.
 
@@ -92,14 +96,6 @@ impl Storage {
         let (t, n, a) = (self.steps, self.envs, self.num_actions);
         let m_actions = mirror_rows(&maps.actions, &self.actions);
         let m_mu = mirror_rows(&maps.actions, &self.mu);
-        // log N(M a; M mu, sigma): the same z-scores, divided by the std of the joint they land on.
-        let half_log_2pi = 0.5 * (2.0 * std::f32::consts::PI).ln();
-        let log_norm: f32 = self.sigma.iter().map(|s| s.ln() + half_log_2pi).sum();
-        let m_log_prob: Vec<f32> = m_actions
-            .chunks_exact(a)
-            .zip(m_mu.chunks_exact(a))
-            .map(|(x, mu)| -log_norm - x.iter().zip(mu).zip(&self.sigma).map(|((x, m), s)| 0.5 * ((x - m) / s).powi(2)).sum::<f32>())
-            .collect();
         let same = |v: &[f32]| interleave(v, v, t, n, 1);
         Storage {
             steps: t,
@@ -113,7 +109,7 @@ impl Storage {
             rewards: same(&self.rewards),
             dones: interleave(&self.dones, &self.dones, t, n, 1),
             values: same(&self.values),
-            log_prob: interleave(&self.log_prob, &m_log_prob, t, n, 1),
+            log_prob: same(&self.log_prob),
             mu: interleave(&self.mu, &m_mu, t, n, a),
             sigma: self.sigma.clone(),
             returns: same(&self.returns),
@@ -123,4 +119,6 @@ impl Storage {
             mirrored: true,
         }
     }
+
 }
+

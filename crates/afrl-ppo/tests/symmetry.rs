@@ -37,8 +37,8 @@ fn a_mirrored_storage_holds_each_trajectory_and_its_twin() {
                 assert_eq!(v[orig], v[twin]);
             }
             assert_eq!(m.dones[orig], m.dones[twin]);
-            // Both joints have the same std here, so the mirrored action is as likely as the original.
-            assert!((m.log_prob[twin] - s.log_prob[src]).abs() < 1e-5, "{} vs {}", m.log_prob[twin], s.log_prob[src]);
+            // Under the mirrored behaviour policy the mirrored action is as likely as the original.
+            assert_eq!(m.log_prob[twin], s.log_prob[src]);
         }
     }
     // Mirroring the mirror gives the rollout back.
