@@ -226,3 +226,31 @@ fn the_swing_target_adds_the_rise_of_stairs_up() {
         assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
     }
 }
+
+/// A data-parallel process's share of the robots: robot `first + j` of a share is robot
+/// `first + j` of the whole population (terrain tile, start row, randomization, noise,
+/// commands), step after step, whatever the split.
+#[test]
+fn a_share_of_the_robots_is_that_part_of_the_whole_population() {
+    let mut cfg = EnvConfig::default();
+    cfg.terrain.spec = "grid".into();
+    cfg.threads = 1;
+    let (total, seed) = (8, 7);
+    let mut whole = VecEnv::new(cfg.clone(), total, seed).unwrap();
+    let mut part = VecEnv::new_share(cfg.clone(), total, 4..8, seed).unwrap();
+    assert_eq!(part.num_robots(), 4);
+    let actions: Vec<f32> = (0..total * NUM_ACTIONS).map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.1).collect();
+    let no = whole.num_obs();
+    for step in 0..40 {
+        whole.step(&actions).unwrap();
+        part.step(&actions[4 * NUM_ACTIONS..]).unwrap();
+        assert_eq!(&whole.obs()[4 * no..], part.obs(), "step {step}");
+        assert_eq!(&whole.rewards()[4..], part.rewards(), "step {step}");
+    }
+    for j in 0..4 {
+        assert_eq!(whole.robot_origin(4 + j), part.robot_origin(j));
+        assert_eq!(whole.friction(4 + j), part.friction(j));
+    }
+    let e = VecEnv::new_share(cfg, total, 6..10, seed).err().unwrap().to_string();
+    assert!(e.contains("6..10") && e.contains("population of 8"), "{e}");
+}
