@@ -149,7 +149,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
                 let _ = std::fs::remove_file(e.path());
             }
         }
-        afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
+        // A resumed run's config is rewritten only once its checkpoint has loaded: a resume that
+        // fails (say, with a --set the checkpoint's env snapshot rejects) leaves the run as it was.
+        if a.resume.is_none() {
+            afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
+        }
     }
 
     let t = &cfg.train;
@@ -168,6 +172,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if let Some(ckpt) = &a.resume {
         resume(&mut learner, &mut task, ckpt, &run, comm).with_context(|| format!("resuming from {}", ckpt.display()))?;
         if lead {
+            afrl_ppo::checkpoint::write_atomic(&run.root.join("config.toml"), toml::to_string(&cfg)?.as_bytes())?;
             // Counters continue from the log, which has one line per finished iteration.
             if let Ok(rows) = afrl_runlog::read_jsonl(&run.root.join("scalars.jsonl")) {
                 if let Some(last) = rows.iter().rev().find(|r| r.get("iteration").and_then(|v| v.as_u64()) == Some(learner.iteration)) {

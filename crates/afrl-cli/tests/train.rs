@@ -106,6 +106,23 @@ fn resume_continues_exactly_where_the_run_stopped() {
     assert_eq!(a, b, "2 + resume + 2 iterations equal 4 straight");
 }
 
+/// A resume that fails (here: a --set the env snapshot rejects) leaves the run's config as it
+/// was, so the plain resume still works afterwards.
+#[test]
+fn a_failed_resume_changes_nothing() {
+    let runs = runs_dir("failed-resume");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "r"]);
+    assert_eq!(code, 0, "{err}");
+    let config = std::fs::read_to_string(runs.join("r/config.toml")).unwrap();
+    let ckpt = runs.join("r/checkpoints/model_2.safetensors");
+    let (code, _, err) = train(&["train.iterations=3".into(), "env.threads=2".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("different env config"), "{err}");
+    assert_eq!(std::fs::read_to_string(runs.join("r/config.toml")).unwrap(), config);
+    let (code, _, err) = train(&["train.iterations=3".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+}
+
 #[test]
 fn interruption_leaves_only_complete_checkpoints() {
     let runs = runs_dir("kill");
