@@ -65,14 +65,6 @@ struct Trial {
 }
 
 /// Rise of a single stairs tile (None for other terrains).
-fn step_height(spec: &str) -> Option<f64> {
-    use afrl_terrain::{TerrainSpec, TileKind};
-    match spec.parse::<TerrainSpec>() {
-        Ok(TerrainSpec::Single(TileKind::StairsUp(h) | TileKind::StairsDown(h) | TileKind::StraightStairs(h))) if h > 0.0 => Some(h),
-        _ => None,
-    }
-}
-
 /// Steps a robot spawned on a pyramid-stairs tile can reach walking out of it: the rings between
 /// the central platform and the tile's edge.
 fn reachable_steps(cfg: &afrl_sim::EnvConfig) -> f64 {
@@ -138,7 +130,7 @@ pub fn evaluate(a: &EvalSpec) -> Result<serde_json::Value> {
     for k in 0..a.trials {
         let seed = a.seed + k as u64;
         let r = play::evaluate(cfg.clone(), actor.clone(), a.robots, a.seconds, cmd, seed)?;
-        let step = step_height(&a.terrain);
+        let step = play::stairs_step_height(&a.terrain);
         // A traversal: no fall, and half the commanded distance covered (on stairs: half the
         // reachable steps climbed, or descended); reaching the terrain's edge counts as covered.
         let traversed = r
@@ -181,7 +173,7 @@ pub fn evaluate(a: &EvalSpec) -> Result<serde_json::Value> {
         "command": cmd,
         "conditions": a.conditions,
         "criterion": { "min_base_height_m": cfg.evaluation.min_base_height, "max_tilt_rad": cfg.evaluation.max_tilt },
-        "traversal": if step_height(&a.terrain).is_some() { format!("no fall and >= half of the {steps_total} reachable steps") } else { format!("no fall and >= {:.2} m covered", 0.5 * commanded) },
+        "traversal": if play::stairs_step_height(&a.terrain).is_some() { format!("no fall and >= half of the {steps_total} reachable steps") } else { format!("no fall and >= {:.2} m covered", 0.5 * commanded) },
         "success_rate_mean": sm,
         "success_rate_std": ss,
         "traversal_rate_mean": tm,

@@ -264,6 +264,14 @@ pub fn fit_walk_on_terrain(cfg: &mut afrl_sim::EnvConfig, cmd: [f64; 3], seconds
     }
 }
 
+/// The step height of a single stairs tile (up, down or straight) with steps, else None.
+pub fn stairs_step_height(spec: &str) -> Option<f64> {
+    match spec.parse::<afrl_terrain::TerrainSpec>() {
+        Ok(afrl_terrain::TerrainSpec::Single(k)) => k.step_height().filter(|&h| h > 0.0),
+        _ => None,
+    }
+}
+
 /// Runs every robot for `seconds` with a fixed command; a robot is out from its first fall.
 pub fn evaluate(cfg: afrl_sim::EnvConfig, actor: afrl_policy::Actor, robots: usize, seconds: f64, cmd: [f64; 3], seed: u64) -> Result<PlayReport> {
     evaluate_traced(cfg, actor, robots, seconds, cmd, seed, None)
@@ -348,10 +356,7 @@ pub fn evaluate_traced(
     let ground_z: Vec<f64> = (0..robots).map(|i| env.robot_origin(i)[2]).collect();
     let dz: Vec<f64> = (0..robots).map(|i| env.ground().height(last_pos[i][0], last_pos[i][1]) - ground_z[i]).collect();
     let terrain = env.config().terrain.spec.clone();
-    let step = match terrain.parse::<afrl_terrain::TerrainSpec>() {
-        Ok(afrl_terrain::TerrainSpec::Single(k @ (afrl_terrain::TileKind::StairsUp(_) | afrl_terrain::TileKind::StairsDown(_) | afrl_terrain::TileKind::StraightStairs(_)))) if k.parameter() > 0.0 => Some(k.parameter()),
-        _ => None,
-    };
+    let step = stairs_step_height(&terrain);
     let dx: Vec<f64> = (0..robots).map(|i| last_pos[i][0] - start[i][0]).collect();
     let per_robot = (0..robots)
         .map(|i| RobotOutcome {

@@ -317,7 +317,6 @@ fn resume(learner: &mut Learner, task: &mut G1Task, ckpt: &Path, run: &RunDir, c
     Ok(learner.load_checkpoint_bytes(&mine, Some(task))?)
 }
 
-
 /// `[train.eval]`: the current deterministic policy on held-out nominal robots, per terrain.
 /// Its own wall time is logged as `Eval/seconds` (and is not part of `Train/wall_time_s`'s
 /// iteration it follows, which was taken before).

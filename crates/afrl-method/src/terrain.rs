@@ -9,7 +9,6 @@
 use afrl_fuzzy::controllers::{TerrainLevels, TERRAIN_OUTPUTS};
 use afrl_fuzzy::{Batch, Engine};
 use afrl_sim::{RewardTerm, VecEnv};
-use afrl_terrain::TileKind;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -79,11 +78,6 @@ impl TerrainControllerConfig {
     }
 }
 
-/// Step height of a tile kind: the stair kinds' rise; None for tiles without steps.
-pub fn step_height(kind: &TileKind) -> Option<f64> {
-    kind.step_height()
-}
-
 pub struct TerrainController {
     cfg: TerrainControllerConfig,
     engine: Engine,
@@ -126,7 +120,7 @@ impl TerrainController {
     /// Step height under robot `i` by this controller's rule.
     pub fn step_height_under(&self, env: &VecEnv, i: usize) -> f64 {
         let p = env.base_state(i).pos;
-        env.tile_at(p[0], p[1]).and_then(|t| step_height(&t.kind)).unwrap_or(self.cfg.no_step_height_m)
+        env.tile_at(p[0], p[1]).and_then(|t| t.kind.step_height()).unwrap_or(self.cfg.no_step_height_m)
     }
 
     /// Call after every `env.step` (and once before training): looks up each robot's tile,

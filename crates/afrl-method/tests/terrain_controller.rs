@@ -82,7 +82,7 @@ fn the_scales_follow_the_robot_onto_another_tile() {
     // Robot 0 is in the first column (stairs); its spawn tile's step height sets its scales.
     let o = env.robot_origin(0);
     let tile = env.tile_at(o[0], o[1]).unwrap().clone();
-    let h = afrl_method::terrain::step_height(&tile.kind).expect("column 0 is stairs");
+    let h = tile.kind.step_height().expect("column 0 is stairs");
     assert_eq!(robot_scales(&env, 0), engine_outputs(h));
     // Moved onto the flat column (the fourth), it gets the no-step coefficients.
     let (x, y) = (o[0], 3.5 * 8.0);

@@ -10,9 +10,9 @@
 //! choices failed (`docs/learner.md`): the density under N(M mu, sigma) gave ratios of exp(100)
 //! once the G1's left and right stds drifted apart, and the current policy's own density for
 //! the mirrored history destabilized even the point-mass task. The learning rate adapts to the
-//! KL of the collected transitions only (`MiniBatch::twin`). An LSTM has no mirrored hidden state, so a twin whose
-//! trajectory started in the previous rollout starts from the original's stored state — the
-//! approximation this method makes for recurrent policies.
+//! KL of the collected transitions only (`MiniBatch::twin`). An LSTM has no mirrored hidden
+//! state, so a twin whose trajectory started in the previous rollout starts from the
+//! original's stored state — the approximation this method makes for recurrent policies.
 
 use crate::inference::Memory;
 use crate::storage::Storage;
@@ -119,6 +119,5 @@ impl Storage {
             mirrored: true,
         }
     }
-
 }
 

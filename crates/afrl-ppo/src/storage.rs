@@ -136,9 +136,6 @@ impl Storage {
         Self::row(&mut self.mu, t, self.num_actions, e).copy_from_slice(mu);
     }
 
-    /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
-    /// then normalised over the whole batch (rsl_rl v1.0.2), with the unbiased std.
-    #[allow(clippy::needless_range_loop)]
     /// Environments `envs` of a filled storage, as the storage of a process that stepped only
     /// those (what data-parallel processes each hold of one rollout).
     pub fn share(&self, envs: std::ops::Range<usize>) -> Storage {
@@ -170,12 +167,15 @@ impl Storage {
         }
     }
 
+    /// GAE(γ, λ) as rsl_rl: a done cuts both the bootstrap and the advantage trace. Advantages are
+    /// then normalised over the whole batch (rsl_rl v1.0.2), with the unbiased std.
     pub fn compute_returns(&mut self, last_values: &[f32], gamma: f32, lam: f32) {
         self.compute_returns_with(last_values, gamma, lam, &crate::Solo)
     }
 
     /// GAE, then advantages normalized with the mean and std over every process's transitions
     /// (two passes, as one process computes them), so K processes normalize like one.
+    #[allow(clippy::needless_range_loop)]
     pub fn compute_returns_with(&mut self, last_values: &[f32], gamma: f32, lam: f32, comm: &dyn crate::Collective) {
         let (steps, envs) = (self.steps, self.envs);
         for e in 0..envs {
