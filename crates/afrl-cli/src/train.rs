@@ -290,31 +290,27 @@ fn process_checkpoint(run: &RunDir, it: u64, p: usize) -> PathBuf {
     run.checkpoints().join("processes").join(format!("model_{it}.process_{p}.safetensors"))
 }
 
-/// Loads a checkpoint: alone as before; in a job of K, process 0 reads every process's part
-/// (written by a job of the same K) and hands each its own.
+/// Loads a checkpoint: alone as before; in a job of K, process 0 loads its own part (which
+/// checks that K processes wrote it), then reads every other process's part and hands each its
+/// own.
 fn resume(learner: &mut Learner, task: &mut G1Task, ckpt: &Path, run: &RunDir, comm: &dyn Collective) -> Result<()> {
     let k = comm.size();
     if k == 1 {
         return Ok(learner.load_checkpoint(ckpt, Some(task))?);
     }
-    let parts = if comm.rank() == 0 {
-        let main = std::fs::read(ckpt).with_context(|| format!("reading {}", ckpt.display()))?;
-        let written_by = afrl_ppo::checkpoint::checkpoint_processes(&main).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt.display()))?;
-        if written_by != k {
-            bail!("{} was written by {written_by} process(es); resume it with {written_by}, not {k} (each holds its own robots)", ckpt.display());
-        }
-        let it = afrl_ppo::checkpoint::checkpoint_iteration(&main).map_err(|e| anyhow::anyhow!("{}: {e}", ckpt.display()))?;
-        let mut parts = vec![main];
-        for p in 1..k {
-            let path = process_checkpoint(run, it, p);
-            parts.push(std::fs::read(&path).with_context(|| format!("reading process {p}'s part {}", path.display()))?);
-        }
-        Some(parts)
-    } else {
-        None
-    };
-    let mine = comm.scatter_bytes(parts);
-    Ok(learner.load_checkpoint_bytes(&mine, Some(task))?)
+    if comm.rank() != 0 {
+        let mine = comm.scatter_bytes(None);
+        return Ok(learner.load_checkpoint_bytes(&mine, Some(task), k)?);
+    }
+    let main = std::fs::read(ckpt).with_context(|| format!("reading {}", ckpt.display()))?;
+    learner.load_checkpoint_bytes(&main, Some(task), k)?;
+    let mut parts = vec![Vec::new()];
+    for p in 1..k {
+        let path = process_checkpoint(run, learner.iteration, p);
+        parts.push(std::fs::read(&path).with_context(|| format!("reading process {p}'s part {}", path.display()))?);
+    }
+    comm.scatter_bytes(Some(parts));
+    Ok(())
 }
 
 /// `[train.eval]`: the current deterministic policy on held-out nominal robots, per terrain.

@@ -15,13 +15,6 @@ use crate::PpoError;
 const FORMAT: &str = "afrl-ppo-checkpoint-1";
 const NOT_A_CHECKPOINT: &str = "not an afrl-ppo training checkpoint";
 
-/// The iteration a checkpoint was written at.
-pub fn checkpoint_iteration(buf: &[u8]) -> Result<u64, String> {
-    let (_, header) = SafeTensors::read_metadata(buf).map_err(|e| e.to_string())?;
-    let v = header.metadata().as_ref().and_then(|m| m.get("iteration")).ok_or("checkpoint metadata lacks iteration")?;
-    v.parse().map_err(|_| format!("checkpoint metadata iteration `{v}` is malformed"))
-}
-
 /// How many data-parallel processes wrote a checkpoint (1 for files that do not say).
 pub fn checkpoint_processes(buf: &[u8]) -> Result<usize, String> {
     let (_, header) = SafeTensors::read_metadata(buf).map_err(|e| e.to_string())?;
@@ -224,18 +217,22 @@ impl Learner {
     /// continues the same rollout; otherwise the next iteration starts with a reset.
     pub fn load_checkpoint<E: VecEnv + ?Sized>(&mut self, path: &Path, env: Option<&mut E>) -> Result<(), PpoError> {
         let buf = read(path)?;
-        let processes = checkpoint_processes(&buf).map_err(|e| PpoError::Checkpoint(format!("{}: {e}", path.display())))?;
-        if processes != 1 {
-            return Err(PpoError::Checkpoint(format!("{} was written by {processes} data-parallel processes; resume it with `mpirun -n {processes}`", path.display())));
-        }
-        self.load_checkpoint_bytes(&buf, env).map_err(|e| match e {
+        self.load_checkpoint_bytes(&buf, env, 1).map_err(|e| match e {
             PpoError::Checkpoint(m) if m == NOT_A_CHECKPOINT => PpoError::Checkpoint(format!("{} is not an afrl-ppo training checkpoint", path.display())),
+            PpoError::Checkpoint(m) => PpoError::Checkpoint(format!("{}: {m}", path.display())),
             e => e,
         })
     }
 
-    /// `load_checkpoint` from the file's bytes (one process's part of a data-parallel run).
-    pub fn load_checkpoint_bytes<E: VecEnv + ?Sized>(&mut self, buf: &[u8], env: Option<&mut E>) -> Result<(), PpoError> {
+    /// `load_checkpoint` from the file's bytes, as one of `processes` data-parallel processes
+    /// (its part of their checkpoint): refused unless the checkpoint was written by as many.
+    pub fn load_checkpoint_bytes<E: VecEnv + ?Sized>(&mut self, buf: &[u8], env: Option<&mut E>, processes: usize) -> Result<(), PpoError> {
+        let written_by = checkpoint_processes(buf).map_err(PpoError::Checkpoint)?;
+        if written_by != processes {
+            let how = if written_by == 1 { "a single process, without mpirun".to_string() } else { format!("`mpirun -n {written_by}`") };
+            let plural = if written_by == 1 { "" } else { "es" };
+            return Err(PpoError::Checkpoint(format!("written by {written_by} data-parallel process{plural}, not {processes}; resume it with {how} (each process holds its own robots)")));
+        }
         let (_, header) = SafeTensors::read_metadata(&buf).map_err(|e| PpoError::Checkpoint(e.to_string()))?;
         let meta = header.metadata().clone().unwrap_or_default();
         if meta.get("format").map(String::as_str) != Some(FORMAT) {
