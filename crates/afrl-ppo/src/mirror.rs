@@ -7,8 +7,8 @@
 //! effect, drawn from the mirrored behaviour policy N(M mu, M sigma), under which it is exactly
 //! as likely as the original action under N(mu, sigma): the twin keeps the original's old
 //! log-probability (rsl_rl's choice), so its PPO ratio is a true importance weight. Two other
-//! choices failed (`docs/learner.md`): the density under N(M mu, sigma) gave ratios of exp(100)
-//! once the G1's left and right stds drifted apart, and the current policy's own density for
+//! choices failed (`docs/learner.md`): the density under N(M mu, sigma) gave ratios that
+//! overflowed once the G1's left and right stds drifted apart, and the current policy's own density for
 //! the mirrored history destabilized even the point-mass task. The learning rate adapts to the
 //! KL of the collected transitions only (`MiniBatch::twin`). An LSTM has no mirrored hidden
 //! state, so a twin whose trajectory started in the previous rollout starts from the
