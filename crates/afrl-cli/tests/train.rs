@@ -41,7 +41,11 @@ fn train(sets: &[String], extra: &[&str]) -> (i32, String, String) {
 
 /// Scalars of a run without the timing ones.
 fn numbers(run: &Path) -> Vec<serde_json::Map<String, serde_json::Value>> {
-    let text = std::fs::read_to_string(run.join("scalars.jsonl")).unwrap();
+    numbers_in(&run.join("scalars.jsonl"))
+}
+
+fn numbers_in(file: &Path) -> Vec<serde_json::Map<String, serde_json::Value>> {
+    let text = std::fs::read_to_string(file).unwrap();
     text.lines()
         .map(|l| {
             let mut m: serde_json::Map<String, serde_json::Value> = serde_json::from_str(l).unwrap();
@@ -115,9 +119,9 @@ fn a_failed_resume_changes_nothing() {
     assert_eq!(code, 0, "{err}");
     let config = std::fs::read_to_string(runs.join("r/config.toml")).unwrap();
     let ckpt = runs.join("r/checkpoints/model_2.safetensors");
-    let (code, _, err) = train(&["train.iterations=3".into(), "env.threads=2".into()], &["--resume", ckpt.to_str().unwrap()]);
+    let (code, _, err) = train(&["train.iterations=3".into(), "env.sim.ground_friction=0.5".into()], &["--resume", ckpt.to_str().unwrap()]);
     assert_ne!(code, 0);
-    assert!(err.contains("different env config"), "{err}");
+    assert!(err.contains("different env config: env.sim.ground_friction = 1.0 in the snapshot, 0.5 now"), "{err}");
     assert_eq!(std::fs::read_to_string(runs.join("r/config.toml")).unwrap(), config);
     let (code, _, err) = train(&["train.iterations=3".into()], &["--resume", ckpt.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
@@ -416,4 +420,29 @@ fn evaluation_during_training_logs_eval_scalars() {
     assert_ne!(bad.0, 0);
     assert!(bad.2.contains("train.eval.terrains"), "{}", bad.2);
     let _ = std::fs::remove_dir_all(&runs);
+}
+
+/// Checkpoints written by session 4's afrl (the env snapshot alone on the flat task; the env
+/// snapshot and the supervisor's state in their old framing on the AF-RL terrain task) still
+/// resume, and continue exactly as the run that wrote them did.
+#[test]
+fn checkpoints_of_an_earlier_version_resume_exactly() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    for name in ["checkpoint-s4-flat", "checkpoint-s4"] {
+        let runs = runs_dir(name);
+        let run = runs.join("r");
+        std::fs::create_dir_all(run.join("checkpoints")).unwrap();
+        let src = fixtures.join(name);
+        std::fs::copy(src.join("config.toml"), run.join("config.toml")).unwrap();
+        std::fs::copy(src.join("model_1.safetensors"), run.join("checkpoints/model_1.safetensors")).unwrap();
+        let scalars = std::fs::read_to_string(src.join("scalars.jsonl")).unwrap();
+        std::fs::write(run.join("scalars.jsonl"), format!("{}\n", scalars.lines().next().unwrap())).unwrap();
+        let ckpt = run.join("checkpoints/model_1.safetensors");
+        let (code, _, err) = train(&[], &["--resume", ckpt.to_str().unwrap()]);
+        assert_eq!(code, 0, "{name}: {err}");
+        std::fs::write(runs.join("then.jsonl"), &scalars).unwrap();
+        let (now, then) = (numbers(&run), numbers_in(&runs.join("then.jsonl")));
+        assert_eq!(now.len(), 2, "{name}");
+        assert_eq!(now[1], then[1], "{name}: iteration 2 after the resume equals the original run's");
+    }
 }

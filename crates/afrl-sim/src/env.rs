@@ -490,9 +490,7 @@ impl VecEnv {
         if snap.robots.len() != self.robots.len() {
             return Err(format!("env snapshot has {} robots, this env {}", snap.robots.len(), self.robots.len()));
         }
-        if snap.config != serde_json::to_string(&self.task.cfg).expect("config serializes") {
-            return Err("env snapshot was taken with a different env config".into());
-        }
+        config_matches(&snap.config, &self.task.cfg)?;
         if snap.obs.len() != self.obs.len() || snap.critic_obs.len() != self.critic_obs.len() || snap.scales.len() != NUM_TERMS {
             return Err("env snapshot buffers do not match this env".into());
         }
@@ -513,5 +511,65 @@ impl VecEnv {
     /// Names of the reward terms in the order of `EpisodeRecord::term_sums`.
     pub fn term_names() -> [&'static str; NUM_TERMS] {
         ALL_TERMS.map(|t| t.name())
+    }
+}
+
+/// Whether a snapshot's env config is this env's. The stored config is read with today's
+/// defaults, so a field added since the snapshot was taken (at its default) does not break the
+/// resume of an older run; the thread count is left out because stepping does not depend on it.
+/// A real difference is refused, naming each differing key.
+fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
+    let mut then: EnvConfig =
+        serde_json::from_str(stored).map_err(|e| format!("env snapshot was taken with a different env config (it does not read as one today: {e})"))?;
+    then.threads = now.threads;
+    let (a, b) = (serde_json::to_value(&then).expect("config serializes"), serde_json::to_value(now).expect("config serializes"));
+    let mut diffs = Vec::new();
+    json_diff("", &a, &b, &mut diffs);
+    if diffs.is_empty() {
+        return Ok(());
+    }
+    Err(format!("env snapshot was taken with a different env config: {}", diffs.join("; ")))
+}
+
+fn json_diff(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() { format!("env.{k}") } else { format!("{path}.{k}") };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => json_diff(&p, u, v, out),
+                    (u, v) => out.push(format!("{p} = {} in the snapshot, {} now", show(u), show(v))),
+                }
+            }
+        }
+        _ if a != b => out.push(format!("{} = {a} in the snapshot, {b} now", if path.is_empty() { "env" } else { path })),
+        _ => {}
+    }
+}
+
+fn show(v: Option<&serde_json::Value>) -> String {
+    v.map_or_else(|| "absent".into(), |v| v.to_string())
+}
+
+#[cfg(test)]
+mod snapshot_config_tests {
+    use super::*;
+
+    #[test]
+    fn an_older_config_without_a_new_field_and_another_thread_count_still_matches() {
+        let now = EnvConfig { threads: 2, ..EnvConfig::default() };
+        let mut old = serde_json::to_value(EnvConfig::default()).unwrap();
+        old["rewards"].as_object_mut().unwrap().remove("feet_swing_height_adds_rise").expect("the field exists today");
+        config_matches(&old.to_string(), &now).unwrap();
+    }
+
+    #[test]
+    fn a_changed_value_is_refused_by_name() {
+        let mut then = EnvConfig::default();
+        then.sim.ground_friction = 0.5;
+        let err = config_matches(&serde_json::to_string(&then).unwrap(), &EnvConfig::default()).unwrap_err();
+        assert!(err.contains("env.sim.ground_friction = 0.5 in the snapshot, 1.0 now"), "{err}");
     }
 }
