@@ -24,9 +24,36 @@ impl G1Task {
     }
 }
 
-/// With a supervisor, a task snapshot is this tag, the env snapshot's length (u64 LE), the env
-/// snapshot and the supervisor's state; without one it is the env snapshot alone.
-const WITH_SUPERVISOR: &[u8; 8] = b"AFRLSUP1";
+/// The task as a checkpoint saves it: one serde value composed of each component's state
+/// (the terrain controller has none: the scales it sets are in the env's).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct TaskState {
+    env: afrl_sim::EnvState,
+    supervisor: Option<afrl_method::SupervisorState>,
+}
+
+/// Session-4 checkpoints framed a task with a supervisor as this tag, the env snapshot's length
+/// (u64 LE), the env snapshot (JSON) and the supervisor's state (JSON); without a supervisor
+/// they held the env snapshot alone. Both are still read.
+const LEGACY_WITH_SUPERVISOR: &[u8; 8] = b"AFRLSUP1";
+
+fn read_task_state(bytes: &[u8]) -> Result<TaskState, String> {
+    // serde_json writes TaskState's fields in order, so this version's snapshot starts with its
+    // env; a session-4 one without a supervisor is a bare env snapshot. (Parsed straight into
+    // the types: the RNG streams are u128s, which serde_json::Value cannot hold.)
+    if let Some(rest) = bytes.strip_prefix(LEGACY_WITH_SUPERVISOR) {
+        let len = rest.get(..8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize).ok_or("truncated task snapshot")?;
+        let env = rest.get(8..8 + len).ok_or("truncated task snapshot")?;
+        let env = afrl_sim::EnvState::from_json(env)?;
+        let supervisor = serde_json::from_slice(&rest[8 + len..]).map_err(|e| format!("supervisor state: {e}"))?;
+        return Ok(TaskState { env, supervisor: Some(supervisor) });
+    }
+    if bytes.starts_with(b"{\"env\":") {
+        serde_json::from_slice(bytes).map_err(|e| format!("not an afrl task snapshot: {e}"))
+    } else {
+        Ok(TaskState { env: afrl_sim::EnvState::from_json(bytes)?, supervisor: None })
+    }
+}
 
 impl afrl_ppo::VecEnv for G1Task {
     fn num_envs(&self) -> usize {
@@ -109,29 +136,17 @@ impl afrl_ppo::VecEnv for G1Task {
     }
 
     fn save_state(&self) -> Option<Vec<u8>> {
-        let env = self.env.save_state();
-        Some(match &self.supervisor {
-            None => env,
-            Some(sup) => {
-                let mut out = WITH_SUPERVISOR.to_vec();
-                out.extend_from_slice(&(env.len() as u64).to_le_bytes());
-                out.extend_from_slice(&env);
-                out.extend_from_slice(&sup.save_state());
-                out
-            }
-        })
+        let state = TaskState { env: self.env.state(), supervisor: self.supervisor.as_ref().map(|s| s.state()) };
+        Some(serde_json::to_vec(&state).expect("task state serializes"))
     }
 
-    fn load_state(&mut self, state: &[u8]) -> Result<(), String> {
-        let tagged = state.starts_with(WITH_SUPERVISOR);
-        match (self.supervisor.as_mut(), tagged) {
-            (None, false) => self.env.load_state(state),
-            (Some(sup), true) => {
-                let rest = &state[8..];
-                let len = rest.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap()) as usize).ok_or("truncated task snapshot")?;
-                let env = rest.get(8..8 + len).ok_or("truncated task snapshot")?;
-                self.env.load_state(env)?;
-                sup.load_state(&rest[8 + len..])
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let state = read_task_state(bytes)?;
+        match (self.supervisor.as_mut(), &state.supervisor) {
+            (None, None) => self.env.restore(&state.env),
+            (Some(sup), Some(s)) => {
+                self.env.restore(&state.env)?;
+                sup.restore(s)
             }
             _ => Err("the checkpoint and this config disagree on [method.supervisor] enabled".into()),
         }

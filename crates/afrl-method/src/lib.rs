@@ -12,5 +12,5 @@ pub mod supervisor;
 pub mod phases;
 pub mod terrain;
 
-pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError, SupervisorVariant};
+pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError, SupervisorState, SupervisorVariant};
 pub use terrain::{TerrainController, TerrainControllerConfig, TerrainControllerError};

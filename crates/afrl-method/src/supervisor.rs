@@ -85,6 +85,16 @@ impl SupervisorConfig {
     }
 }
 
+/// What the supervisor carries between iterations: per robot, the averaged vibration, the
+/// joint velocities it is measured from, and the multiplier last applied. (Earlier versions
+/// saved the three as a JSON array, which this type also reads.)
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SupervisorState {
+    pub vibration: Vec<f64>,
+    pub last_dof_vel: Vec<[f64; 12]>,
+    pub multipliers: Vec<f32>,
+}
+
 pub struct StabilitySupervisor {
     cfg: SupervisorConfig,
     engine: Engine,
@@ -201,18 +211,19 @@ impl StabilitySupervisor {
         Ok(())
     }
 
-    /// The supervisor's own state (vibration averages, last joint velocities), so a resumed
-    /// run continues exactly.
-    pub fn save_state(&self) -> Vec<u8> {
-        serde_json::to_vec(&(&self.vibration, &self.last_dof_vel, &self.multipliers)).expect("serializable")
+    /// The supervisor's own state, so a resumed run continues exactly.
+    pub fn state(&self) -> SupervisorState {
+        SupervisorState { vibration: self.vibration.clone(), last_dof_vel: self.last_dof_vel.clone(), multipliers: self.multipliers.clone() }
     }
 
-    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let (v, q, m): (Vec<f64>, Vec<[f64; 12]>, Vec<f32>) = serde_json::from_slice(bytes).map_err(|e| format!("supervisor state: {e}"))?;
-        if v.len() != self.vibration.len() || q.len() != v.len() || m.len() != v.len() {
-            return Err(format!("supervisor state has {} robots, this run {}", v.len(), self.vibration.len()));
+    pub fn restore(&mut self, s: &SupervisorState) -> Result<(), String> {
+        let n = self.vibration.len();
+        if s.vibration.len() != n || s.last_dof_vel.len() != n || s.multipliers.len() != n {
+            return Err(format!("supervisor state has {} robots, this run {n}", s.vibration.len()));
         }
-        (self.vibration, self.last_dof_vel, self.multipliers) = (v, q, m);
+        self.vibration.clone_from(&s.vibration);
+        self.last_dof_vel.clone_from(&s.last_dof_vel);
+        self.multipliers.clone_from(&s.multipliers);
         Ok(())
     }
 

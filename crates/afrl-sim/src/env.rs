@@ -36,10 +36,15 @@ pub enum EnvError {
     StateShape { qpos: usize, qvel: usize, nq: usize, nv: usize },
 }
 
-const SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-1";
+const SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-2";
+/// Session 4's: each robot's state and MuJoCo state flat in one object.
+const LEGACY_SNAPSHOT_FORMAT: &str = "afrl-env-snapshot-1";
 
-#[derive(serde::Serialize, serde::Deserialize)]
-struct EnvSnapshot {
+/// The whole environment as saved: every robot's state and MuJoCo state, the shared
+/// curriculum and scales, and the observation buffers. One serde type: a checkpoint embeds it
+/// (next to the method's state), `save_state` writes it as JSON.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct EnvState<R = crate::robot::RobotSnapshot> {
     format: String,
     config: String,
     common_step: u64,
@@ -49,7 +54,33 @@ struct EnvSnapshot {
     fixed_command: Option<[f64; 3]>,
     obs: Vec<f32>,
     critic_obs: Vec<f32>,
-    robots: Vec<crate::robot::RobotSnapshot>,
+    robots: Vec<R>,
+}
+
+impl EnvState {
+    /// Reads an env state from JSON: this version's format or session 4's.
+    pub fn from_json(bytes: &[u8]) -> Result<Self, String> {
+        #[derive(serde::Deserialize)]
+        struct Format {
+            format: String,
+        }
+        let bad = |e: serde_json::Error| format!("not an afrl env snapshot: {e}");
+        let f: Format = serde_json::from_slice(bytes).map_err(bad)?;
+        match f.format.as_str() {
+            SNAPSHOT_FORMAT => serde_json::from_slice(bytes).map_err(bad),
+            LEGACY_SNAPSHOT_FORMAT => {
+                #[derive(serde::Deserialize)]
+                struct Robots {
+                    robots: Vec<crate::robot::LegacyMujocoState>,
+                }
+                let old: EnvState<crate::robot::RobotState> = serde_json::from_slice(bytes).map_err(bad)?;
+                let mj: Robots = serde_json::from_slice(bytes).map_err(bad)?;
+                let robots = old.robots.into_iter().zip(mj.robots).map(|(state, m)| crate::robot::RobotSnapshot { state, mujoco_state: m.mujoco_state }).collect();
+                Ok(EnvState { format: SNAPSHOT_FORMAT.into(), config: old.config, common_step: old.common_step, fault_resets: old.fault_resets, linear_level: old.linear_level, scales: old.scales, fixed_command: old.fixed_command, obs: old.obs, critic_obs: old.critic_obs, robots })
+            }
+            other => Err(format!("env snapshot format `{other}`, expected `{SNAPSHOT_FORMAT}` (or `{LEGACY_SNAPSHOT_FORMAT}`)")),
+        }
+    }
 }
 
 pub struct VecEnv {
@@ -203,7 +234,7 @@ impl VecEnv {
 
     /// Sets one robot's command (vx, vy, yaw rate) without resampling.
     pub fn set_robot_command(&mut self, robot: usize, command: [f64; 3]) {
-        self.robots[robot].command[..3].copy_from_slice(&command);
+        self.robots[robot].state.command[..3].copy_from_slice(&command);
     }
     pub fn config(&self) -> &EnvConfig {
         &self.task.cfg
@@ -227,7 +258,7 @@ impl VecEnv {
 
     /// Terrain rows of all robots (difficulty levels).
     pub fn terrain_levels(&self) -> Vec<usize> {
-        self.robots.iter().map(|r| r.level).collect()
+        self.robots.iter().map(|r| r.state.level).collect()
     }
 
     pub fn ground(&self) -> &Ground {
@@ -247,7 +278,7 @@ impl VecEnv {
         self.task.fixed_command = command;
         if let Some(c) = command {
             for r in &mut self.robots {
-                r.command = [c[0], c[1], c[2], 0.0];
+                r.state.command = [c[0], c[1], c[2], 0.0];
             }
             self.write_all_obs();
         }
@@ -263,7 +294,7 @@ impl VecEnv {
             return Err(EnvError::MultiplierValue { robot, value });
         }
         for (r, &v) in self.robots.iter_mut().zip(m) {
-            r.penalty_multiplier = v;
+            r.state.penalty_multiplier = v;
         }
         Ok(())
     }
@@ -287,7 +318,7 @@ impl VecEnv {
             return Err(EnvError::ScaleValue { robot, term: t.name(), value });
         }
         for (r, &v) in self.robots.iter_mut().zip(scales) {
-            let own = r.own_scales.get_or_insert_with(|| Box::new(self.task.scales));
+            let own = r.state.own_scales.get_or_insert_with(|| Box::new(self.task.scales));
             own[t.index()] = v;
         }
         Ok(())
@@ -295,7 +326,7 @@ impl VecEnv {
 
     /// The reward scale robot `robot` uses for term `t`.
     pub fn robot_reward_scale(&self, robot: usize, t: RewardTerm) -> f64 {
-        self.robots[robot].own_scales.as_ref().map_or(self.task.scales[t.index()], |s| s[t.index()])
+        self.robots[robot].state.own_scales.as_ref().map_or(self.task.scales[t.index()], |s| s[t.index()])
     }
 
     /// Terrain tile under (x, y): row and column of the grid, or None off the tiles (border,
@@ -385,22 +416,22 @@ impl VecEnv {
         self.robots[robot].base_state()
     }
     pub fn command(&self, robot: usize) -> [f64; 3] {
-        let c = self.robots[robot].command;
+        let c = self.robots[robot].state.command;
         [c[0], c[1], c[2]]
     }
     /// The robot's sampled friction coefficient (`domain_rand.friction_range`).
     pub fn friction(&self, robot: usize) -> f64 {
-        self.robots[robot].friction
+        self.robots[robot].state.friction
     }
     /// The friction its contacts actually have (see `domain_rand.friction_combine`).
     pub fn contact_friction(&self, robot: usize) -> f64 {
-        self.task.cfg.contact_friction(self.robots[robot].friction)
+        self.task.cfg.contact_friction(self.robots[robot].state.friction)
     }
     pub fn added_mass(&self, robot: usize) -> f64 {
-        self.robots[robot].added_mass
+        self.robots[robot].state.added_mass
     }
     pub fn episode_step(&self, robot: usize) -> u32 {
-        self.robots[robot].episode_step
+        self.robots[robot].state.episode_step
     }
     pub fn dof_pos(&self, robot: usize) -> [f64; 12] {
         self.robots[robot].dof_pos(&self.task.layout)
@@ -419,10 +450,10 @@ impl VecEnv {
     }
     /// Current penalty multiplier of a robot.
     pub fn penalty_multiplier(&self, robot: usize) -> f32 {
-        self.robots[robot].penalty_multiplier
+        self.robots[robot].state.penalty_multiplier
     }
     pub fn torques(&self, robot: usize) -> [f64; 12] {
-        self.robots[robot].torques
+        self.robots[robot].state.torques
     }
 
     /// Overwrites a robot's base velocity (tests and scripted disturbances).
@@ -446,7 +477,7 @@ impl VecEnv {
 
     /// Spawn point of a robot's current episode (world; z is the ground height there).
     pub fn robot_origin(&self, robot: usize) -> [f64; 3] {
-        self.robots[robot].origin
+        self.robots[robot].state.origin
     }
 
     /// Distance from (x, y) straight down to the ground as robot `robot`'s MuJoCo model sees it,
@@ -463,11 +494,11 @@ impl VecEnv {
         w.qvel()[7] = f64::NAN;
     }
 
-    /// Serializes the whole environment (every robot's MuJoCo state, RNG stream, commands,
-    /// gait and episode bookkeeping) so that `load_state` on an env built from the same config
-    /// continues bit for bit.
-    pub fn save_state(&self) -> Vec<u8> {
-        let snap = EnvSnapshot {
+    /// The whole environment (every robot's MuJoCo state, RNG stream, commands, gait and
+    /// episode bookkeeping), so that `restore` on an env built from the same config continues
+    /// bit for bit.
+    pub fn state(&self) -> EnvState {
+        EnvState {
             format: SNAPSHOT_FORMAT.into(),
             config: serde_json::to_string(&self.task.cfg).expect("config serializes"),
             common_step: self.common_step,
@@ -478,12 +509,10 @@ impl VecEnv {
             obs: self.obs.clone(),
             critic_obs: self.critic_obs.clone(),
             robots: self.robots.iter().map(|r| r.snapshot()).collect(),
-        };
-        serde_json::to_vec(&snap).expect("snapshot serializes")
+        }
     }
 
-    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let snap: EnvSnapshot = serde_json::from_slice(bytes).map_err(|e| format!("not an afrl env snapshot: {e}"))?;
+    pub fn restore(&mut self, snap: &EnvState) -> Result<(), String> {
         if snap.format != SNAPSHOT_FORMAT {
             return Err(format!("env snapshot format `{}`, expected `{SNAPSHOT_FORMAT}`", snap.format));
         }
@@ -503,9 +532,18 @@ impl VecEnv {
         self.task.linear_level = snap.linear_level;
         self.task.scales.copy_from_slice(&snap.scales);
         self.task.fixed_command = snap.fixed_command;
-        self.obs = snap.obs;
-        self.critic_obs = snap.critic_obs;
+        self.obs.clone_from(&snap.obs);
+        self.critic_obs.clone_from(&snap.critic_obs);
         Ok(())
+    }
+
+    /// `state()` as JSON.
+    pub fn save_state(&self) -> Vec<u8> {
+        serde_json::to_vec(&self.state()).expect("snapshot serializes")
+    }
+
+    pub fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.restore(&EnvState::from_json(bytes)?)
     }
 
     /// Names of the reward terms in the order of `EpisodeRecord::term_sums`.

@@ -16,6 +16,6 @@ pub mod symmetry;
 pub mod robot;
 
 pub use config::EnvConfig;
-pub use env::{EnvError, VecEnv};
+pub use env::{EnvError, EnvState, VecEnv};
 pub use rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
 pub use robot::{EpisodeRecord, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};

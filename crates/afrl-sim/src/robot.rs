@@ -151,31 +151,52 @@ fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_m
     }
 }
 
+/// What a robot carries from one policy step to the next besides its MuJoCo state. It is all
+/// of the robot's bookkeeping, so a snapshot is this plus the MuJoCo state and nothing is
+/// copied field by field.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RobotState {
+    pub rng: Pcg64,
+    /// vx, vy, yaw rate, heading target.
+    pub command: [f64; 4],
+    pub actions: [f32; NUM_ACTIONS],
+    pub last_actions: [f32; NUM_ACTIONS],
+    pub last_dof_vel: [f64; NUM_DOF],
+    pub torques: [f64; NUM_DOF],
+    pub air_time: AirTime,
+    pub episode_step: u32,
+    pub episode_sums: [f64; NUM_TERMS],
+    pub episode_return: f64,
+    pub episode_fell: bool,
+    pub penalty_multiplier: f32,
+    pub friction: f64,
+    pub added_mass: f64,
+    warnings_seen: [i32; 4],
+    /// Spawn point of the current episode (world; z is the ground height there).
+    pub origin: [f64; 3],
+    /// Terrain grid row (difficulty) and column (kind) of this robot.
+    pub level: usize,
+    pub col: usize,
+    window: Window,
+    /// This robot's own reward scales (e.g. the terrain controller's, from the tile it is on);
+    /// None: the task's scales. (Absent in snapshots written before they existed.)
+    #[serde(default)]
+    pub own_scales: Option<Box<[f64; NUM_TERMS]>>,
+}
+
+/// A robot as saved: its state and MuJoCo's integration state.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RobotSnapshot {
-    rng: Pcg64,
-    command: [f64; 4],
-    actions: [f32; NUM_ACTIONS],
-    last_actions: [f32; NUM_ACTIONS],
-    last_dof_vel: [f64; NUM_DOF],
-    torques: [f64; NUM_DOF],
-    air_time: AirTime,
-    episode_step: u32,
-    episode_sums: Vec<f64>,
-    episode_return: f64,
-    episode_fell: bool,
-    penalty_multiplier: f32,
-    friction: f64,
-    added_mass: f64,
-    warnings_seen: [i32; 4],
-    origin: [f64; 3],
-    level: usize,
-    col: usize,
-    window: Window,
-    mujoco_state: Vec<f64>,
-    /// Per-robot reward scales (absent in snapshots written before they existed).
-    #[serde(default)]
-    own_scales: Option<Vec<f64>>,
+    pub(crate) state: RobotState,
+    pub(crate) mujoco_state: Vec<f64>,
+}
+
+/// Session 4's snapshots held each robot's state fields and `mujoco_state` side by side in one
+/// JSON object; `RobotState` reads that object (ignoring `mujoco_state`), and this reads the
+/// MuJoCo state from it.
+#[derive(serde::Deserialize)]
+pub(crate) struct LegacyMujocoState {
+    pub(crate) mujoco_state: Vec<f64>,
 }
 
 /// Base state in the quantities the observation and rewards use.
@@ -208,36 +229,12 @@ struct Measurements {
 pub struct Robot {
     pub index: usize,
     pub data: Data,
-    pub rng: Pcg64,
-    /// vx, vy, yaw rate, heading target.
-    pub command: [f64; 4],
-    pub actions: [f32; NUM_ACTIONS],
-    pub last_actions: [f32; NUM_ACTIONS],
-    pub last_dof_vel: [f64; NUM_DOF],
-    pub torques: [f64; NUM_DOF],
-    pub air_time: AirTime,
-    pub episode_step: u32,
-    pub episode_sums: [f64; NUM_TERMS],
-    pub episode_return: f64,
-    pub episode_fell: bool,
-    pub penalty_multiplier: f32,
-    pub friction: f64,
-    pub added_mass: f64,
-    warnings_seen: [i32; 4],
+    pub state: RobotState,
     /// Net world-frame contact force on each foot at the last step.
     pub foot_force: [[f64; 3]; 2],
     pub outcome: StepOutcome,
     pub finished: Option<EpisodeRecord>,
     body_force: Vec<[f64; 3]>,
-    /// Spawn point of the current episode (world; z is the ground height there).
-    pub origin: [f64; 3],
-    /// Terrain grid row (difficulty) and column (kind) of this robot.
-    pub level: usize,
-    pub col: usize,
-    window: Window,
-    /// This robot's own reward scales (e.g. the terrain controller's, from the tile it is on);
-    /// None: the task's scales.
-    pub own_scales: Option<Box<[f64; NUM_TERMS]>>,
 }
 
 impl Robot {
@@ -251,9 +248,7 @@ impl Robot {
         let nominal_pelvis_mass = mj::ModelView(model.ffi()).body_mass()[layout.pelvis];
         let mut data = Data::new(Box::new(model));
         apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
-        let mut r = Self {
-            index,
-            data,
+        let state = RobotState {
             rng,
             command: [0.0; 4],
             actions: [0.0; NUM_ACTIONS],
@@ -269,54 +264,39 @@ impl Robot {
             friction,
             added_mass,
             warnings_seen: [0; 4],
-            foot_force: [[0.0; 3]; 2],
-            outcome: StepOutcome::default(),
-            finished: None,
-            body_force: vec![[0.0; 3]; layout.nbody],
             origin: [0.0; 3],
             level,
             col,
             window: Window::default(),
             own_scales: None,
         };
+        let mut r = Self {
+            index,
+            data,
+            state,
+            foot_force: [[0.0; 3]; 2],
+            outcome: StepOutcome::default(),
+            finished: None,
+            body_force: vec![[0.0; 3]; layout.nbody],
+        };
         r.reset(ctx);
         r
     }
 
     pub fn window(&self) -> Window {
-        self.window
+        self.state.window
     }
 
-    /// Everything needed to continue this robot exactly (see `VecEnv::save_state`).
+    /// Everything needed to continue this robot exactly (see `VecEnv::state`).
     pub fn snapshot(&self) -> RobotSnapshot {
         let m = self.data.model().ffi();
         let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
+        // SAFETY: `m` and the data are this robot's matching model and data, and the buffer
+        // holds exactly mj_stateSize(m, sig) values.
         let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
-        let mut state = vec![0.0; n];
-        unsafe { mujoco_rs::mujoco_c::mj_getState(m, self.data.ffi(), state.as_mut_ptr(), sig) };
-        RobotSnapshot {
-            rng: self.rng.clone(),
-            command: self.command,
-            actions: self.actions,
-            last_actions: self.last_actions,
-            last_dof_vel: self.last_dof_vel,
-            torques: self.torques,
-            air_time: self.air_time,
-            episode_step: self.episode_step,
-            episode_sums: self.episode_sums.to_vec(),
-            episode_return: self.episode_return,
-            episode_fell: self.episode_fell,
-            penalty_multiplier: self.penalty_multiplier,
-            friction: self.friction,
-            added_mass: self.added_mass,
-            warnings_seen: self.warnings_seen,
-            origin: self.origin,
-            level: self.level,
-            col: self.col,
-            window: self.window,
-            mujoco_state: state,
-            own_scales: self.own_scales.as_ref().map(|s| s.to_vec()),
-        }
+        let mut mujoco_state = vec![0.0; n];
+        unsafe { mujoco_rs::mujoco_c::mj_getState(m, self.data.ffi(), mujoco_state.as_mut_ptr(), sig) };
+        RobotSnapshot { state: self.state.clone(), mujoco_state }
     }
 
     /// `pristine` is the compiled model the robot was built from: the robot's model is rebuilt
@@ -326,44 +306,21 @@ impl Robot {
         let m = self.data.model().ffi();
         let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
         let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
-        if s.mujoco_state.len() != n || s.episode_sums.len() != NUM_TERMS {
+        if s.mujoco_state.len() != n {
             return Err(format!("robot {}: snapshot sizes do not match this model", self.index));
         }
         let nominal_pelvis_mass = mj::ModelView(pristine.ffi()).body_mass()[layout.pelvis];
         self.data.swap_model(Box::new(pristine.clone()));
         mj::reset(&mut self.data);
-        apply_randomization(&mut self.data, layout, cfg.contact_friction(s.friction), nominal_pelvis_mass + s.added_mass);
+        apply_randomization(&mut self.data, layout, cfg.contact_friction(s.state.friction), nominal_pelvis_mass + s.state.added_mass);
         if let Some(g) = &layout.terrain_window {
-            ground.write_window(&mut self.data, g, s.window);
+            ground.write_window(&mut self.data, g, s.state.window);
         }
         mj::reset(&mut self.data);
         let m: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
         unsafe { mujoco_rs::mujoco_c::mj_setState(m, self.data.ffi_mut(), s.mujoco_state.as_ptr(), sig) };
         mj::forward(&mut self.data);
-        self.rng = s.rng.clone();
-        self.command = s.command;
-        self.actions = s.actions;
-        self.last_actions = s.last_actions;
-        self.last_dof_vel = s.last_dof_vel;
-        self.torques = s.torques;
-        self.air_time = s.air_time;
-        self.episode_step = s.episode_step;
-        self.episode_sums.copy_from_slice(&s.episode_sums);
-        self.episode_return = s.episode_return;
-        self.episode_fell = s.episode_fell;
-        self.penalty_multiplier = s.penalty_multiplier;
-        self.friction = s.friction;
-        self.added_mass = s.added_mass;
-        self.warnings_seen = s.warnings_seen;
-        self.origin = s.origin;
-        self.level = s.level;
-        self.col = s.col;
-        self.window = s.window;
-        self.own_scales = match &s.own_scales {
-            None => None,
-            Some(v) if v.len() == NUM_TERMS => Some(Box::new(v.as_slice().try_into().expect("length checked"))),
-            Some(v) => return Err(format!("robot {}: snapshot has {} reward scales, this env {NUM_TERMS}", self.index, v.len())),
-        };
+        self.state = s.state.clone();
         Ok(())
     }
 
@@ -373,19 +330,19 @@ impl Robot {
         let rows = t.rows;
         match ctx.cfg.terrain.curriculum {
             CurriculumMode::None => {}
-            CurriculumMode::Linear => self.level = ctx.linear_level.min(rows - 1),
+            CurriculumMode::Linear => self.state.level = ctx.linear_level.min(rows - 1),
             CurriculumMode::Game => {
                 let b = self.base_state();
-                let dist = ((b.pos[0] - self.origin[0]).powi(2) + (b.pos[1] - self.origin[1]).powi(2)).sqrt();
+                let dist = ((b.pos[0] - self.state.origin[0]).powi(2) + (b.pos[1] - self.state.origin[1]).powi(2)).sqrt();
                 let tile = ctx.cfg.terrain.generator.tile_size;
-                let cmd = (self.command[0].powi(2) + self.command[1].powi(2)).sqrt();
+                let cmd = (self.state.command[0].powi(2) + self.state.command[1].powi(2)).sqrt();
                 if dist > tile / 2.0 {
-                    self.level += 1;
+                    self.state.level += 1;
                 } else if dist < cmd * ctx.cfg.episode_length_s * 0.5 {
-                    self.level = self.level.saturating_sub(1);
+                    self.state.level = self.state.level.saturating_sub(1);
                 }
-                if self.level >= rows {
-                    self.level = self.rng.random_range(0..rows);
+                if self.state.level >= rows {
+                    self.state.level = self.state.rng.random_range(0..rows);
                 }
             }
         }
@@ -394,12 +351,12 @@ impl Robot {
     /// New episode: randomized initial state and a new command.
     pub fn reset(&mut self, ctx: &StepContext) {
         let (cfg, layout, fixed_command) = (&ctx.cfg, &ctx.layout, ctx.fixed_command);
-        self.origin = match &ctx.ground.terrain {
+        self.state.origin = match &ctx.ground.terrain {
             None => [0.0; 3],
             Some(t) => {
-                let tile = t.tile(self.level.min(t.rows - 1), self.col.min(t.cols - 1));
+                let tile = t.tile(self.state.level.min(t.rows - 1), self.state.col.min(t.cols - 1));
                 let nz = cfg.terrain.spawn_xy_noise;
-                let (dx, dy) = if nz > 0.0 { (self.rng.random_range(-nz..=nz), self.rng.random_range(-nz..=nz)) } else { (0.0, 0.0) };
+                let (dx, dy) = if nz > 0.0 { (self.state.rng.random_range(-nz..=nz), self.state.rng.random_range(-nz..=nz)) } else { (0.0, 0.0) };
                 let (x, y) = (tile.spawn[0] + dx, tile.spawn[1] + dy);
                 // Spawn above the highest ground within 0.5 m, so no foot starts inside a step.
                 let ground = [-0.5, 0.0, 0.5].iter().flat_map(|&ox| [-0.5, 0.0, 0.5].map(|oy| ctx.ground.height(x + ox, y + oy))).fold(f64::MIN, f64::max);
@@ -407,26 +364,26 @@ impl Robot {
             }
         };
         if let Some(g) = &layout.terrain_window {
-            self.window = ctx.ground.window_for(self.origin[0], self.origin[1]);
-            ctx.ground.write_window(&mut self.data, g, self.window);
+            self.state.window = ctx.ground.window_for(self.state.origin[0], self.state.origin[1]);
+            ctx.ground.write_window(&mut self.data, g, self.state.window);
         }
         mj::reset(&mut self.data);
         let init = &cfg.init;
         let mut q = [0.0; NUM_DOF];
         for (i, qi) in q.iter_mut().enumerate() {
-            let s = if init.joint_scale[0] < init.joint_scale[1] { self.rng.random_range(init.joint_scale[0]..init.joint_scale[1]) } else { init.joint_scale[0] };
+            let s = if init.joint_scale[0] < init.joint_scale[1] { self.state.rng.random_range(init.joint_scale[0]..init.joint_scale[1]) } else { init.joint_scale[0] };
             *qi = DEFAULT_POSE[i] * s;
         }
         let mut v0 = [0.0; 6];
         if init.base_velocity > 0.0 {
             for v in v0.iter_mut() {
-                *v = self.rng.random_range(-init.base_velocity..init.base_velocity);
+                *v = self.state.rng.random_range(-init.base_velocity..init.base_velocity);
             }
         }
         {
             let mut w = mj::view_mut(&mut self.data);
             let qpos = w.qpos();
-            qpos[0..7].copy_from_slice(&[self.origin[0], self.origin[1], self.origin[2] + init.spawn_height, 1.0, 0.0, 0.0, 0.0]);
+            qpos[0..7].copy_from_slice(&[self.state.origin[0], self.state.origin[1], self.state.origin[2] + init.spawn_height, 1.0, 0.0, 0.0, 0.0]);
             for i in 0..NUM_DOF {
                 qpos[layout.qadr[i]] = q[i];
             }
@@ -435,16 +392,16 @@ impl Robot {
             qvel[0..6].copy_from_slice(&v0);
         }
         mj::forward(&mut self.data);
-        self.actions = [0.0; NUM_ACTIONS];
-        self.last_actions = [0.0; NUM_ACTIONS];
-        self.last_dof_vel = [0.0; NUM_DOF];
-        self.torques = [0.0; NUM_DOF];
-        self.air_time = AirTime::default();
-        self.episode_step = 0;
-        self.episode_sums = [0.0; NUM_TERMS];
-        self.episode_return = 0.0;
-        self.episode_fell = false;
-        self.warnings_seen = self.warning_counts();
+        self.state.actions = [0.0; NUM_ACTIONS];
+        self.state.last_actions = [0.0; NUM_ACTIONS];
+        self.state.last_dof_vel = [0.0; NUM_DOF];
+        self.state.torques = [0.0; NUM_DOF];
+        self.state.air_time = AirTime::default();
+        self.state.episode_step = 0;
+        self.state.episode_sums = [0.0; NUM_TERMS];
+        self.state.episode_return = 0.0;
+        self.state.episode_fell = false;
+        self.state.warnings_seen = self.warning_counts();
         self.resample_command(cfg, fixed_command);
     }
 
@@ -455,16 +412,16 @@ impl Robot {
 
     fn resample_command(&mut self, cfg: &EnvConfig, fixed: Option<[f64; 3]>) {
         if let Some(c) = fixed {
-            self.command = [c[0], c[1], c[2], 0.0];
+            self.state.command = [c[0], c[1], c[2], 0.0];
             return;
         }
         let c = &cfg.commands;
-        let mut u = |r: [f64; 2]| if r[0] < r[1] { self.rng.random_range(r[0]..r[1]) } else { r[0] };
+        let mut u = |r: [f64; 2]| if r[0] < r[1] { self.state.rng.random_range(r[0]..r[1]) } else { r[0] };
         let vx = u(c.lin_vel_x);
         let vy = u(c.lin_vel_y);
         let (wz, heading) = if c.heading_command { (0.0, u(c.heading)) } else { (u(c.ang_vel_yaw), 0.0) };
         let keep = (vx * vx + vy * vy).sqrt() > c.zero_below;
-        self.command = if keep { [vx, vy, wz, heading] } else { [0.0, 0.0, wz, heading] };
+        self.state.command = if keep { [vx, vy, wz, heading] } else { [0.0, 0.0, wz, heading] };
     }
 
     pub fn dof_pos(&self, layout: &Layout) -> [f64; NUM_DOF] {
@@ -497,26 +454,26 @@ impl Robot {
     /// Applies one policy action: PD torques at every physics step for `decimation` steps.
     fn apply_action(&mut self, cfg: &EnvConfig, layout: &Layout, action: &[f32]) {
         let clip = cfg.control.clip_actions as f32;
-        for (a, &x) in self.actions.iter_mut().zip(action) {
+        for (a, &x) in self.state.actions.iter_mut().zip(action) {
             *a = x.clamp(-clip, clip);
         }
         let scale = cfg.control.action_scale;
-        let target: [f64; NUM_DOF] = std::array::from_fn(|i| DEFAULT_POSE[i] + scale * self.actions[i] as f64);
+        let target: [f64; NUM_DOF] = std::array::from_fn(|i| DEFAULT_POSE[i] + scale * self.state.actions[i] as f64);
         let (kp, kd) = (&cfg.control.kp, &cfg.control.kd);
         for _ in 0..cfg.sim.decimation {
             let v = mj::view(&self.data);
             let (qp, qv) = (v.qpos(), v.qvel());
             for i in 0..NUM_DOF {
-                self.torques[i] = crate::model::pd_torque(i, kp[i], kd[i], target[i], qp[layout.qadr[i]], qv[layout.vadr[i]]);
+                self.state.torques[i] = crate::model::pd_torque(i, kp[i], kd[i], target[i], qp[layout.qadr[i]], qv[layout.vadr[i]]);
             }
-            mj::view_mut(&mut self.data).ctrl().copy_from_slice(&self.torques);
+            mj::view_mut(&mut self.data).ctrl().copy_from_slice(&self.state.torques);
             mj::step(&mut self.data);
         }
     }
 
     fn state_is_bad(&self) -> bool {
         let v = mj::view(&self.data);
-        self.warning_counts() != self.warnings_seen || !v.qpos().iter().all(|x| x.is_finite()) || !v.qvel().iter().all(|x| x.is_finite())
+        self.warning_counts() != self.state.warnings_seen || !v.qpos().iter().all(|x| x.is_finite()) || !v.qvel().iter().all(|x| x.is_finite())
     }
 
     /// Net contact force on every body from contacts with the world (legged_gym's
@@ -558,7 +515,7 @@ impl Robot {
             self.fault_reset(ctx, obs, critic_obs);
             return;
         }
-        self.episode_step += 1;
+        self.state.episode_step += 1;
         let base = self.base_state();
         self.update_command_and_push(ctx, &base);
         let m = self.measure(ctx, &base);
@@ -571,16 +528,16 @@ impl Robot {
     fn update_command_and_push(&mut self, ctx: &StepContext, base: &BaseState) {
         let cfg = &ctx.cfg;
         let resample_steps = (cfg.commands.resampling_time_s / cfg.sim.policy_dt()).round().max(1.0) as u32;
-        if self.episode_step % resample_steps == 0 {
+        if self.state.episode_step % resample_steps == 0 {
             self.resample_command(cfg, ctx.fixed_command);
         }
         if cfg.commands.heading_command && ctx.fixed_command.is_none() {
-            let err = math::wrap_to_pi(self.command[3] - math::heading(base.quat));
-            self.command[2] = (cfg.commands.heading_stiffness * err).clamp(-1.0, 1.0);
+            let err = math::wrap_to_pi(self.state.command[3] - math::heading(base.quat));
+            self.state.command[2] = (cfg.commands.heading_stiffness * err).clamp(-1.0, 1.0);
         }
         if ctx.push_now {
             let p = cfg.domain_rand.max_push_vel_xy;
-            let (vx, vy) = (self.rng.random_range(-p..=p), self.rng.random_range(-p..=p));
+            let (vx, vy) = (self.state.rng.random_range(-p..=p), self.state.rng.random_range(-p..=p));
             let mut w = mj::view_mut(&mut self.data);
             w.qvel()[0] = vx;
             w.qvel()[1] = vy;
@@ -599,8 +556,8 @@ impl Robot {
         let ground_height = ctx.ground.height(base.pos[0], base.pos[1]);
         let stance = self.phase(cfg).map(|p| p < cfg.rewards.stance_fraction);
         let contact_z = foot_force.map(|f| f[2] > 1.0);
-        let cmd_norm = (self.command[0].powi(2) + self.command[1].powi(2)).sqrt();
-        let air_time_reward = self.air_time.update(contact_z, cfg.sim.policy_dt(), cmd_norm);
+        let cmd_norm = (self.state.command[0].powi(2) + self.state.command[1].powi(2)).sqrt();
+        let air_time_reward = self.state.air_time.update(contact_z, cfg.sim.policy_dt(), cmd_norm);
         let norm = |f: [f64; 3]| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
         Measurements {
             dof_pos: self.dof_pos(layout),
@@ -630,17 +587,17 @@ impl Robot {
         let (r, layout) = (&ctx.cfg.rewards, &ctx.layout);
         let policy_dt = ctx.cfg.sim.policy_dt();
         let raw = rewards::raw_terms(&RewardInputs {
-            command: [self.command[0], self.command[1], self.command[2]],
+            command: [self.state.command[0], self.state.command[1], self.state.command[2]],
             lin_vel: base.lin_vel,
             ang_vel: base.ang_vel,
             projected_gravity: base.gravity,
             base_height: m.base_height,
             dof_pos: &m.dof_pos,
             dof_vel: &m.dof_vel,
-            last_dof_vel: &self.last_dof_vel,
-            actions: &self.actions,
-            last_actions: &self.last_actions,
-            torques: &self.torques,
+            last_dof_vel: &self.state.last_dof_vel,
+            actions: &self.state.actions,
+            last_actions: &self.state.last_actions,
+            torques: &self.state.torques,
             soft_limits: &layout.soft_limits,
             policy_dt,
             foot_force: m.foot_force,
@@ -654,17 +611,17 @@ impl Robot {
             swing_height_target: r.feet_swing_height_target + self.rise_to_climb(ctx, base),
         });
         let mut total = 0.0;
-        let scales = self.own_scales.as_deref().unwrap_or(&ctx.scales);
+        let scales = self.state.own_scales.as_deref().unwrap_or(&ctx.scales);
         for k in 0..NUM_TERMS {
-            let mult = if ctx.multiplied[k] { self.penalty_multiplier as f64 } else { 1.0 };
+            let mult = if ctx.multiplied[k] { self.state.penalty_multiplier as f64 } else { 1.0 };
             let v = scales[k] * policy_dt * raw[k] * mult;
-            self.episode_sums[k] += v;
+            self.state.episode_sums[k] += v;
             total += v;
         }
         if r.only_positive {
             total = total.max(0.0);
         }
-        self.episode_return += total;
+        self.state.episode_return += total;
         total
     }
 
@@ -675,7 +632,7 @@ impl Robot {
         let (roll, pitch) = math::roll_pitch(base.quat);
         let ev = &cfg.evaluation;
         let fell = m.base_height < ev.min_base_height || pitch.abs() > ev.max_tilt || roll.abs() > ev.max_tilt;
-        self.episode_fell |= fell;
+        self.state.episode_fell |= fell;
         let t = &cfg.termination;
         let terminated = match t.rule {
             TerminationRule::Training => m.trunk_contact || pitch.abs() > t.max_pitch || roll.abs() > t.max_roll,
@@ -684,18 +641,18 @@ impl Robot {
         let max_steps = (cfg.episode_length_s / cfg.sim.policy_dt()).round() as u32;
         // Walking off the terrain ends the episode like a time-out: not a failure, bootstrapped.
         let off_terrain = !ctx.ground.inside(base.pos[0], base.pos[1], 1.0);
-        let time_out = !terminated && (self.episode_step >= max_steps || off_terrain);
-        self.last_actions = self.actions;
-        self.last_dof_vel = m.dof_vel;
+        let time_out = !terminated && (self.state.episode_step >= max_steps || off_terrain);
+        self.state.last_actions = self.state.actions;
+        self.state.last_dof_vel = m.dof_vel;
         self.outcome = StepOutcome { reward: reward as f32, done: terminated || time_out, time_out, fell, fault: false };
         if self.outcome.done {
             self.finished = Some(EpisodeRecord {
                 robot: self.index,
-                length: self.episode_step,
-                total_reward: self.episode_return,
-                term_sums: self.episode_sums,
+                length: self.state.episode_step,
+                total_reward: self.state.episode_return,
+                term_sums: self.state.episode_sums,
                 time_out,
-                fell: self.episode_fell,
+                fell: self.state.episode_fell,
             });
         }
     }
@@ -710,9 +667,9 @@ impl Robot {
             self.write_obs(ctx, &base, obs, critic_obs);
         } else {
             if let Some(g) = &ctx.layout.terrain_window {
-                if ctx.ground.needs_recentre(self.window, base.pos[0], base.pos[1], 3.0) {
-                    self.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
-                    ctx.ground.write_window(&mut self.data, g, self.window);
+                if ctx.ground.needs_recentre(self.state.window, base.pos[0], base.pos[1], 3.0) {
+                    self.state.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
+                    ctx.ground.write_window(&mut self.data, g, self.state.window);
                 }
             }
             self.write_obs(ctx, base, obs, critic_obs);
@@ -731,7 +688,7 @@ impl Robot {
 
     /// Gait clock of each leg in [0, 1): time since the episode start.
     pub fn phase(&self, cfg: &EnvConfig) -> [f64; 2] {
-        let t = self.episode_step as f64 * cfg.sim.policy_dt();
+        let t = self.state.episode_step as f64 * cfg.sim.policy_dt();
         let p = (t % cfg.rewards.gait_period) / cfg.rewards.gait_period;
         [p, (p + cfg.rewards.gait_offset) % 1.0]
     }
@@ -747,12 +704,12 @@ impl Robot {
         for k in 0..3 {
             clean[obs::ANG_VEL.offset + k] = base.ang_vel[k] * ANG_VEL_SCALE;
             clean[obs::GRAVITY.offset + k] = base.gravity[k];
-            clean[obs::COMMAND.offset + k] = self.command[k] * COMMAND_SCALE[k];
+            clean[obs::COMMAND.offset + k] = self.state.command[k] * COMMAND_SCALE[k];
         }
         for i in 0..NUM_DOF {
             clean[obs::DOF_POS.offset + i] = dof_pos[i] - DEFAULT_POSE[i];
             clean[obs::DOF_VEL.offset + i] = dof_vel[i] * DOF_VEL_SCALE;
-            clean[obs::LAST_ACTION.offset + i] = self.actions[i] as f64;
+            clean[obs::LAST_ACTION.offset + i] = self.state.actions[i] as f64;
         }
         clean[obs::PHASE.offset] = (two_pi * phase).sin();
         clean[obs::PHASE.offset + 1] = (two_pi * phase).cos();
@@ -780,7 +737,7 @@ impl Robot {
             } else {
                 0.0
             };
-            let noisy = if amp > 0.0 { clean[k] + amp * (2.0 * self.rng.random::<f64>() - 1.0) } else { clean[k] };
+            let noisy = if amp > 0.0 { clean[k] + amp * (2.0 * self.state.rng.random::<f64>() - 1.0) } else { clean[k] };
             obs[k] = noisy.clamp(-clip, clip) as f32;
         }
         let hs = &cfg.height_scan;
@@ -796,7 +753,7 @@ impl Robot {
                     critic_obs[NUM_CRITIC_OBS + k] = clean as f32;
                 }
                 if hs.actor {
-                    let noisy = if scan_noise > 0.0 { (base.pos[2] - hs.offset - h + scan_noise * (2.0 * self.rng.random::<f64>() - 1.0)).clamp(-1.0, 1.0) * hs.scale } else { clean };
+                    let noisy = if scan_noise > 0.0 { (base.pos[2] - hs.offset - h + scan_noise * (2.0 * self.state.rng.random::<f64>() - 1.0)).clamp(-1.0, 1.0) * hs.scale } else { clean };
                     obs[NUM_OBS + k] = noisy as f32;
                 }
             }
