@@ -25,13 +25,11 @@ pub struct BenchFuzzyArgs {
 }
 
 /// Rows of inputs spread uniformly over each input's range, so that every rule fires somewhere
-/// (a fixed LCG: the same inputs on every run).
+/// (a fixed seed: the same inputs on every run).
 fn inputs(engine: &afrl_fuzzy::Engine, n: usize) -> Vec<Vec<f64>> {
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+    let mut next = || rng.random::<f64>();
     let ranges: Vec<(f64, f64)> = engine
         .model()
         .inputs

@@ -27,19 +27,11 @@ fn json(s: &str) -> serde_json::Value {
     serde_json::from_str(s.lines().last().unwrap_or("")).unwrap_or_else(|e| panic!("not JSON ({e}): {s}"))
 }
 
-/// A deterministic pseudo-random actor of the given shape (no RNG crate needed).
+/// A deterministic pseudo-random actor of the given shape.
 fn actor(inputs: usize, hidden: Option<usize>, seed: u32) -> Actor {
-    let mut s = seed.wrapping_mul(2654435761).wrapping_add(1);
-    let mut next = |n: usize, amp: f32| -> Vec<f32> {
-        (0..n)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 17;
-                s ^= s << 5;
-                amp * ((s as f32 / u32::MAX as f32) * 2.0 - 1.0)
-            })
-            .collect()
-    };
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed as u64);
+    let mut next = |n: usize, amp: f32| -> Vec<f32> { (0..n).map(|_| amp * rng.random_range(-1.0f32..1.0)).collect() };
     let memory = hidden.map(|h| Lstm { weight_ih: next(4 * h * inputs, 0.3), weight_hh: next(4 * h * h, 0.3), bias_ih: next(4 * h, 0.2), bias_hh: next(4 * h, 0.2), inputs, hidden: h });
     let first_in = hidden.unwrap_or(inputs);
     let layers = vec![

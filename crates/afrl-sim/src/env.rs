@@ -8,6 +8,7 @@ use crate::model::{g1_mjcf_with_ground, ModelOptions};
 use crate::rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
 use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, Task, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
 use mujoco_rs::prelude::MjModel;
+use rand::Rng;
 use rayon::prelude::*;
 
 #[derive(Debug, thiserror::Error)]
@@ -172,7 +173,7 @@ impl VecEnv {
                     .into_par_iter()
                     .map(|i| {
                         let col = i * cols / total;
-                        let level = (seed.wrapping_mul(6364136223846793005).wrapping_add(i as u64 * 1442695040888963407) >> 33) as usize % (max_init + 1);
+                        let level = crate::robot::robot_stream(seed, i, crate::robot::Stream::InitialLevel).random_range(0..=max_init);
                         Robot::new(i, model.clone(), &ctx, seed, level, col)
                     })
                     .collect()

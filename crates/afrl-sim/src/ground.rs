@@ -162,7 +162,7 @@ impl WindowBody {
     pub fn find(m: &MjModel) -> Option<Self> {
         let body = mj::name2id(m, mj::OBJ_BODY, TERRAIN_BODY).ok()?;
         let geom = mj::name2id(m, mj::OBJ_GEOM, "terrain").ok()?;
-        let mocap = mj::ModelView(m.ffi()).body_mocapid()[body];
+        let mocap = mj::ModelView(m).body_mocapid()[body];
         assert!(mocap >= 0, "the terrain window body must be a mocap body");
         Some(Self { body, mocap: mocap as usize, geom })
     }

@@ -42,174 +42,190 @@ pub fn name2id(m: &MjModel, obj: i32, name: &str) -> Result<usize, MjError> {
     Ok(id as usize)
 }
 
-/// Raw-array views of a model. All lengths come from the model sizes.
-pub struct ModelView<'a>(pub &'a ffi::mjModel);
-
-macro_rules! model_arr {
-    ($name:ident, $ty:ty, $len:expr) => {
-        pub fn $name(&self) -> &'a [$ty] {
-            let m = self.0;
-            unsafe { std::slice::from_raw_parts(m.$name, ($len)(m) as usize) }
-        }
-    };
-}
+/// Plain-array views of a model through the binding's accessors (vectors flattened, so
+/// `geom_friction()[3 * g]` is geom g's sliding friction).
+pub struct ModelView<'a>(pub &'a MjModel);
 
 impl<'a> ModelView<'a> {
-    model_arr!(body_mass, f64, |m: &ffi::mjModel| m.nbody);
-    model_arr!(body_parentid, i32, |m: &ffi::mjModel| m.nbody);
-    model_arr!(body_mocapid, i32, |m: &ffi::mjModel| m.nbody);
-    model_arr!(geom_bodyid, i32, |m: &ffi::mjModel| m.ngeom);
-    model_arr!(geom_friction, f64, |m: &ffi::mjModel| m.ngeom * 3);
-    model_arr!(geom_size, f64, |m: &ffi::mjModel| m.ngeom * 3);
-    model_arr!(geom_type, i32, |m: &ffi::mjModel| m.ngeom);
-    model_arr!(geom_contype, i32, |m: &ffi::mjModel| m.ngeom);
-    model_arr!(jnt_qposadr, i32, |m: &ffi::mjModel| m.njnt);
-    model_arr!(jnt_dofadr, i32, |m: &ffi::mjModel| m.njnt);
-    model_arr!(jnt_range, f64, |m: &ffi::mjModel| m.njnt * 2);
-    model_arr!(actuator_ctrlrange, f64, |m: &ffi::mjModel| m.nu * 2);
+    pub fn body_mass(&self) -> &'a [f64] {
+        self.0.body_mass()
+    }
+    pub fn body_parentid(&self) -> &'a [i32] {
+        self.0.body_parentid()
+    }
+    pub fn body_mocapid(&self) -> &'a [i32] {
+        self.0.body_mocapid()
+    }
+    pub fn geom_bodyid(&self) -> &'a [i32] {
+        self.0.geom_bodyid()
+    }
+    pub fn geom_friction(&self) -> &'a [f64] {
+        self.0.geom_friction().as_flattened()
+    }
+    pub fn geom_size(&self) -> &'a [f64] {
+        self.0.geom_size().as_flattened()
+    }
+    /// mjtGeom codes (2 = sphere, ...). The binding types them as an enum; the raw array is
+    /// read because the tests compare codes.
+    pub fn geom_type(&self) -> &'a [i32] {
+        let m = self.0.ffi();
+        // SAFETY: geom_type holds ngeom ints for the lifetime of the model.
+        unsafe { std::slice::from_raw_parts(m.geom_type, m.ngeom as usize) }
+    }
+    pub fn geom_contype(&self) -> &'a [i32] {
+        self.0.geom_contype()
+    }
+    pub fn jnt_qposadr(&self) -> &'a [i32] {
+        self.0.jnt_qposadr()
+    }
+    pub fn jnt_dofadr(&self) -> &'a [i32] {
+        self.0.jnt_dofadr()
+    }
+    pub fn jnt_range(&self) -> &'a [f64] {
+        self.0.jnt_range().as_flattened()
+    }
+    pub fn actuator_ctrlrange(&self) -> &'a [f64] {
+        self.0.actuator_ctrlrange().as_flattened()
+    }
 }
 
-/// Mutable raw arrays of a model: only parameters MuJoCo allows to change between steps.
+/// Mutable arrays of a model: only parameters MuJoCo allows to change between steps.
 pub fn geom_friction_mut(m: &mut MjModel) -> &mut [f64] {
-    let m = unsafe { m.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(m.geom_friction, (m.ngeom * 3) as usize) }
+    m.geom_friction_mut().as_flattened_mut()
 }
 
 pub fn body_pos_mut(m: &mut MjModel) -> &mut [f64] {
-    let m = unsafe { m.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(m.body_pos, (m.nbody * 3) as usize) }
+    m.body_pos_mut().as_flattened_mut()
 }
 
-/// Positions of the mocap bodies (3 per mocap body).
-pub fn mocap_pos_mut(d: &mut Data) -> &mut [f64] {
-    let n = d.model().ffi().nmocap as usize;
-    let dd = unsafe { d.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(dd.mocap_pos, 3 * n) }
-}
-
-/// World positions of all bodies in a data.
-pub fn xpos_mut(d: &mut Data) -> &mut [f64] {
-    let n = d.model().ffi().nbody as usize;
-    let dd = unsafe { d.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(dd.xpos, 3 * n) }
-}
-
-/// World positions of all geoms in a data (so rays see a moved window at once).
-pub fn geom_xpos_mut(d: &mut Data) -> &mut [f64] {
-    let n = d.model().ffi().ngeom as usize;
-    let dd = unsafe { d.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(dd.geom_xpos, 3 * n) }
+pub fn body_mass_mut(m: &mut MjModel) -> &mut [f64] {
+    m.body_mass_mut()
 }
 
 /// All heightfield samples of the model (every hfield, concatenated), MuJoCo's f32 layout.
 pub fn hfield_data_mut(m: &mut MjModel) -> &mut [f32] {
-    let m = unsafe { m.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(m.hfield_data, m.nhfielddata as usize) }
+    m.hfield_data_mut()
+}
+
+/// Positions of the mocap bodies (3 per mocap body).
+pub fn mocap_pos_mut(d: &mut Data) -> &mut [f64] {
+    d.mocap_pos_mut().as_flattened_mut()
+}
+
+/// World positions of all bodies in a data.
+pub fn xpos_mut(d: &mut Data) -> &mut [f64] {
+    d.xpos_mut().as_flattened_mut()
+}
+
+/// World positions of all geoms in a data (so rays see a moved window at once).
+pub fn geom_xpos_mut(d: &mut Data) -> &mut [f64] {
+    d.geom_xpos_mut().as_flattened_mut()
 }
 
 /// Distance along a ray from `pnt` in direction `vec` to the ground (geoms of group
 /// `ground_group` only), or -1.
+/// (Raw: the binding's `ray` wants the data mutably, and rays are cast from shared borrows.)
 pub fn ray_to_ground(d: &Data, pnt: [f64; 3], vec: [f64; 3], ground_group: usize) -> f64 {
     let mut geomid = -1;
     let mut group = [0u8; 6];
     group[ground_group] = 1;
+    // SAFETY: model and data match; mj_ray only reads them; the out pointers are valid.
     unsafe { ffi::mj_ray(d.model().ffi(), d.ffi(), &pnt, &vec, group.as_ptr(), true, -1, &mut geomid, std::ptr::null_mut()) }
 }
 
-pub fn body_mass_mut(m: &mut MjModel) -> &mut [f64] {
-    let m = unsafe { m.ffi_mut() };
-    unsafe { std::slice::from_raw_parts_mut(m.body_mass, m.nbody as usize) }
-}
-
-/// Raw-array views of a data.
-pub struct DataView<'a>(pub &'a ffi::mjData, pub &'a ffi::mjModel);
-
-macro_rules! data_arr {
-    ($name:ident, $len:expr) => {
-        pub fn $name(&self) -> &'a [f64] {
-            let (d, m) = (self.0, self.1);
-            unsafe { std::slice::from_raw_parts(d.$name, ($len)(m) as usize) }
-        }
-    };
-}
+/// Plain-array views of a data through the binding's accessors (vectors flattened).
+pub struct DataView<'a>(pub &'a Data);
 
 impl<'a> DataView<'a> {
-    data_arr!(qpos, |m: &ffi::mjModel| m.nq);
-    data_arr!(qvel, |m: &ffi::mjModel| m.nv);
-    data_arr!(qacc, |m: &ffi::mjModel| m.nv);
-    data_arr!(xpos, |m: &ffi::mjModel| m.nbody * 3);
-    data_arr!(xquat, |m: &ffi::mjModel| m.nbody * 4);
-    data_arr!(xmat, |m: &ffi::mjModel| m.nbody * 9);
-    data_arr!(geom_xpos, |m: &ffi::mjModel| m.ngeom * 3);
-    data_arr!(actuator_force, |m: &ffi::mjModel| m.nu);
-
-    pub fn time(&self) -> f64 {
-        self.0.time
+    pub fn qpos(&self) -> &'a [f64] {
+        self.0.qpos()
+    }
+    pub fn qvel(&self) -> &'a [f64] {
+        self.0.qvel()
+    }
+    pub fn qacc(&self) -> &'a [f64] {
+        self.0.qacc()
+    }
+    pub fn xpos(&self) -> &'a [f64] {
+        self.0.xpos().as_flattened()
+    }
+    pub fn xquat(&self) -> &'a [f64] {
+        self.0.xquat().as_flattened()
+    }
+    pub fn xmat(&self) -> &'a [f64] {
+        self.0.xmat().as_flattened()
+    }
+    pub fn geom_xpos(&self) -> &'a [f64] {
+        self.0.geom_xpos().as_flattened()
+    }
+    pub fn actuator_force(&self) -> &'a [f64] {
+        self.0.actuator_force()
     }
 
+    pub fn time(&self) -> f64 {
+        self.0.time()
+    }
+
+    /// The binding has no slice of the contact array, so it is read raw.
     pub fn contacts(&self) -> &'a [ffi::mjContact] {
-        let d = self.0;
+        let d = self.0.ffi();
         if d.ncon <= 0 || d.contact.is_null() {
             return &[];
         }
+        // SAFETY: MuJoCo keeps ncon valid contacts at `contact` until the next step.
         unsafe { std::slice::from_raw_parts(d.contact, d.ncon as usize) }
     }
 
     /// Number of times MuJoCo raised any warning (instability, too many contacts, ...).
     pub fn warning_count(&self, kind: usize) -> i32 {
-        self.0.warning[kind].number
+        self.0.ffi().warning[kind].number
     }
 }
 
 pub fn view(d: &Data) -> DataView<'_> {
-    DataView(d.ffi(), d.model().ffi())
+    DataView(d)
 }
 
-pub struct DataMut<'a>(pub &'a mut ffi::mjData, pub &'a ffi::mjModel);
+/// Mutable arrays of a data through the binding's accessors.
+pub struct DataMut<'a>(pub &'a mut Data);
 
-macro_rules! data_arr_mut {
-    ($name:ident, $len:expr) => {
-        pub fn $name(&mut self) -> &mut [f64] {
-            let m = self.1;
-            unsafe { std::slice::from_raw_parts_mut(self.0.$name, ($len)(m) as usize) }
-        }
-    };
+impl DataMut<'_> {
+    pub fn qpos(&mut self) -> &mut [f64] {
+        self.0.qpos_mut()
+    }
+    pub fn qvel(&mut self) -> &mut [f64] {
+        self.0.qvel_mut()
+    }
+    pub fn ctrl(&mut self) -> &mut [f64] {
+        self.0.ctrl_mut()
+    }
+    pub fn qfrc_applied(&mut self) -> &mut [f64] {
+        self.0.qfrc_applied_mut()
+    }
+    pub fn qacc_warmstart(&mut self) -> &mut [f64] {
+        self.0.qacc_warmstart_mut()
+    }
 }
 
-impl<'a> DataMut<'a> {
-    data_arr_mut!(qpos, |m: &ffi::mjModel| m.nq);
-    data_arr_mut!(qvel, |m: &ffi::mjModel| m.nv);
-    data_arr_mut!(ctrl, |m: &ffi::mjModel| m.nu);
-    data_arr_mut!(qfrc_applied, |m: &ffi::mjModel| m.nv);
-    data_arr_mut!(qacc_warmstart, |m: &ffi::mjModel| m.nv);
-}
-
-/// Mutable arrays of a data. The model pointer is read-only and outlives the borrow.
 pub fn view_mut(d: &mut Data) -> DataMut<'_> {
-    let m: *const ffi::mjModel = d.model().ffi();
-    let dd = unsafe { d.ffi_mut() };
-    DataMut(dd, unsafe { &*m })
+    DataMut(d)
 }
 
 pub fn step(d: &mut Data) {
-    let m: *const ffi::mjModel = d.model().ffi();
-    unsafe { ffi::mj_step(m, d.ffi_mut()) }
+    d.step()
 }
 
 pub fn forward(d: &mut Data) {
-    let m: *const ffi::mjModel = d.model().ffi();
-    unsafe { ffi::mj_forward(m, d.ffi_mut()) }
+    d.forward()
 }
 
 pub fn reset(d: &mut Data) {
-    let m: *const ffi::mjModel = d.model().ffi();
-    unsafe { ffi::mj_resetData(m, d.ffi_mut()) }
+    d.reset()
 }
 
 /// Contact force of contact `i` in world coordinates, acting on `geom2` of the contact.
 pub fn contact_force_world(d: &Data, i: usize) -> [f64; 3] {
-    let mut f = [0.0f64; 6];
-    unsafe { ffi::mj_contactForce(d.model().ffi(), d.ffi(), i as i32, &mut f) };
+    let f = d.contact_force(i);
     let c = &view(d).contacts()[i];
     // The contact frame's rows are its axes in world coordinates (normal first).
     let mut w = [0.0; 3];
@@ -221,8 +237,7 @@ pub fn contact_force_world(d: &Data, i: usize) -> [f64; 3] {
 
 /// Linear velocity (world frame) of a body's frame origin.
 pub fn body_linear_velocity(d: &Data, body: usize) -> [f64; 3] {
-    let mut v = [0.0f64; 6];
-    unsafe { ffi::mj_objectVelocity(d.model().ffi(), d.ffi(), OBJ_BODY, body as i32, &mut v, 0) };
+    let v = d.object_velocity(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, body, false);
     [v[3], v[4], v[5]]
 }
 

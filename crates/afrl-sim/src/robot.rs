@@ -21,6 +21,27 @@ const INSTABILITY_WARNINGS: [usize; 4] = {
     [mjWARN_BADQPOS as usize, mjWARN_BADQVEL as usize, mjWARN_BADQACC as usize, mjWARN_BADCTRL as usize]
 };
 
+/// What a snapshot keeps of MuJoCo's state: everything the integrator reads.
+const INTEGRATION_STATE: u32 = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
+
+/// The random streams a robot draws from.
+pub(crate) enum Stream {
+    /// Everything during its episodes: randomization, resets, commands, pushes, noise.
+    Robot,
+    /// Its terrain row at construction (a stream of its own, so the row does not shift the rest).
+    InitialLevel,
+}
+
+/// One PCG stream per robot and purpose, from the env seed and the robot's global index: what
+/// a robot draws does not depend on threads or on how the population is split over processes.
+pub(crate) fn robot_stream(seed: u64, index: usize, stream: Stream) -> Pcg64 {
+    let key: u128 = match stream {
+        Stream::Robot => 0xcafe_f00d_d15e_a5e5,
+        Stream::InitialLevel => 0x1e7e_1000_5eed_0001,
+    };
+    Pcg64::new(key ^ ((seed as u128) << 64), index as u128)
+}
+
 /// Indices into the MuJoCo model, shared by all robots (their models differ only in parameters).
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -41,7 +62,7 @@ pub struct Layout {
 impl Layout {
     pub fn new(m: &MjModel, soft_fraction: f64) -> Result<Self, mj::MjError> {
         use crate::model::*;
-        let mv = mj::ModelView(m.ffi());
+        let mv = mj::ModelView(m);
         let window = WindowBody::find(m);
         let mut qadr = [0; NUM_DOF];
         let mut vadr = [0; NUM_DOF];
@@ -240,12 +261,11 @@ pub struct Robot {
 impl Robot {
     pub fn new(index: usize, model: MjModel, ctx: &StepContext, seed: u64, level: usize, col: usize) -> Self {
         let (cfg, layout) = (&ctx.cfg, &ctx.layout);
-        // One PCG stream per robot: results do not depend on how robots are spread over threads.
-        let mut rng = Pcg64::new(0xcafe_f00d_d15e_a5e5_u128 ^ ((seed as u128) << 64), index as u128);
+        let mut rng = robot_stream(seed, index, Stream::Robot);
         let dr = &cfg.domain_rand;
         let friction = if dr.randomize_friction { rng.random_range(dr.friction_range[0]..=dr.friction_range[1]) } else { 1.0 };
         let added_mass = if dr.randomize_base_mass { rng.random_range(dr.added_mass_range[0]..=dr.added_mass_range[1]) } else { 0.0 };
-        let nominal_pelvis_mass = mj::ModelView(model.ffi()).body_mass()[layout.pelvis];
+        let nominal_pelvis_mass = mj::ModelView(&model).body_mass()[layout.pelvis];
         let mut data = Data::new(Box::new(model));
         apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
         let state = RobotState {
@@ -289,27 +309,17 @@ impl Robot {
 
     /// Everything needed to continue this robot exactly (see `VecEnv::state`).
     pub fn snapshot(&self) -> RobotSnapshot {
-        let m = self.data.model().ffi();
-        let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
-        // SAFETY: `m` and the data are this robot's matching model and data, and the buffer
-        // holds exactly mj_stateSize(m, sig) values.
-        let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
-        let mut mujoco_state = vec![0.0; n];
-        unsafe { mujoco_rs::mujoco_c::mj_getState(m, self.data.ffi(), mujoco_state.as_mut_ptr(), sig) };
-        RobotSnapshot { state: self.state.clone(), mujoco_state }
+        RobotSnapshot { state: self.state.clone(), mujoco_state: self.data.state(INTEGRATION_STATE).into_vec() }
     }
 
     /// `pristine` is the compiled model the robot was built from: the robot's model is rebuilt
     /// from it in the same order as at construction (randomization, then mj_setConst, then the
     /// terrain window), because mj_setConst's result depends on the model's state when it runs.
     pub fn restore(&mut self, s: &RobotSnapshot, cfg: &EnvConfig, layout: &Layout, ground: &Ground, pristine: &MjModel) -> Result<(), String> {
-        let m = self.data.model().ffi();
-        let sig = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as i32;
-        let n = unsafe { mujoco_rs::mujoco_c::mj_stateSize(m, sig) } as usize;
-        if s.mujoco_state.len() != n {
+        if s.mujoco_state.len() != self.data.model().state_size(INTEGRATION_STATE) {
             return Err(format!("robot {}: snapshot sizes do not match this model", self.index));
         }
-        let nominal_pelvis_mass = mj::ModelView(pristine.ffi()).body_mass()[layout.pelvis];
+        let nominal_pelvis_mass = mj::ModelView(pristine).body_mass()[layout.pelvis];
         self.data.swap_model(Box::new(pristine.clone()));
         mj::reset(&mut self.data);
         apply_randomization(&mut self.data, layout, cfg.contact_friction(s.state.friction), nominal_pelvis_mass + s.state.added_mass);
@@ -317,8 +327,7 @@ impl Robot {
             ground.write_window(&mut self.data, g, s.state.window);
         }
         mj::reset(&mut self.data);
-        let m: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
-        unsafe { mujoco_rs::mujoco_c::mj_setState(m, self.data.ffi_mut(), s.mujoco_state.as_ptr(), sig) };
+        self.data.set_state(&s.mujoco_state, INTEGRATION_STATE).map_err(|e| format!("robot {}: {e}", self.index))?;
         mj::forward(&mut self.data);
         self.state = s.state.clone();
         Ok(())
@@ -358,9 +367,7 @@ impl Robot {
                 let nz = cfg.terrain.spawn_xy_noise;
                 let (dx, dy) = if nz > 0.0 { (self.state.rng.random_range(-nz..=nz), self.state.rng.random_range(-nz..=nz)) } else { (0.0, 0.0) };
                 let (x, y) = (tile.spawn[0] + dx, tile.spawn[1] + dy);
-                // Spawn above the highest ground within 0.5 m, so no foot starts inside a step.
-                let ground = [-0.5, 0.0, 0.5].iter().flat_map(|&ox| [-0.5, 0.0, 0.5].map(|oy| ctx.ground.height(x + ox, y + oy))).fold(f64::MIN, f64::max);
-                [x, y, ground]
+                [x, y, t.spawn_ground(x, y)]
             }
         };
         if let Some(g) = &layout.terrain_window {

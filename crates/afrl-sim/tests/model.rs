@@ -8,7 +8,7 @@ fn g1(timestep: f64) -> mj::Data {
 }
 
 fn joint_addr(d: &mj::Data) -> (Vec<usize>, Vec<usize>) {
-    let mv = mj::ModelView(d.model().ffi());
+    let mv = mj::ModelView(d.model());
     let ids: Vec<usize> = JOINT_NAMES.iter().map(|n| mj::name2id(d.model(), mj::OBJ_JOINT, n).unwrap()).collect();
     (
         ids.iter().map(|&j| mv.jnt_qposadr()[j] as usize).collect(),
@@ -29,7 +29,7 @@ fn kinematic_height(pose: &[f64; NUM_DOF]) -> f64 {
     }
     mj::forward(&mut d);
     let v = mj::view(&d);
-    let mv = mj::ModelView(d.model().ffi());
+    let mv = mj::ModelView(d.model());
     let lowest = (0..mv.geom_type().len())
         .filter(|&g| mv.geom_type()[g] == 2 && mv.geom_size()[3 * g] < 0.01) // sole spheres
         .map(|g| v.geom_xpos()[3 * g + 2] - mv.geom_size()[3 * g])
@@ -82,7 +82,7 @@ fn pd_hold_lands_at_standing_height() {
 #[test]
 fn joint_order_ranges_and_effort_limits_match_the_sheet() {
     let d = g1(0.005);
-    let mv = mj::ModelView(d.model().ffi());
+    let mv = mj::ModelView(d.model());
     for (i, name) in JOINT_NAMES.iter().enumerate() {
         let j = mj::name2id(d.model(), mj::OBJ_JOINT, name).unwrap();
         // Joint 0 is the free joint; the actuated joints follow in DoF order.
@@ -101,7 +101,7 @@ fn joint_order_ranges_and_effort_limits_match_the_sheet() {
 #[test]
 fn leg_masses_match_the_sheet() {
     let d = g1(0.005);
-    let mv = mj::ModelView(d.model().ffi());
+    let mv = mj::ModelView(d.model());
     let leg: f64 = ["hip_pitch_link", "hip_roll_link", "hip_yaw_link", "knee_link", "ankle_pitch_link", "ankle_roll_link"]
         .iter()
         .map(|b| mv.body_mass()[mj::name2id(d.model(), mj::OBJ_BODY, &format!("left_{b}")).unwrap()])

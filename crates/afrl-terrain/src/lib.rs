@@ -195,17 +195,30 @@ impl Terrain {
                     requested: k.parameter(),
                     measured: local.measured,
                     tread_m: local.tread,
-                    spawn: [sx, sy, local.spawn_height],
+                    spawn: [sx, sy, 0.0],
                     bounds: [bx, by, bx + ts, by + ts],
                 });
             }
         }
-        Self { nx, ny, h, x0, y0, heights, tiles, rows, cols, friction: cfg.friction, build_seconds: t0.elapsed().as_secs_f64() }
+        let mut t = Self { nx, ny, h, x0, y0, heights, tiles, rows, cols, friction: cfg.friction, build_seconds: t0.elapsed().as_secs_f64() };
+        for k in 0..t.tiles.len() {
+            let [x, y, _] = t.tiles[k].spawn;
+            t.tiles[k].spawn[2] = t.spawn_ground(x, y);
+        }
+        t
     }
 
     /// Ground height under (x, y) the way legged_gym measures it: the lowest of the nearest
     /// sample and its +x and +y neighbours (so a point on a stair edge reads the lower step).
     /// `None` outside the terrain.
+    /// The ground a robot spawned at (x, y) stands on: the highest of the heights at x, y and
+    /// 0.5 m around them (a 3 x 3 pattern), so no foot starts inside a step. The one spawn rule:
+    /// the env's resets and the tiles' `spawn` use it. Outside the terrain: its lowest height.
+    pub fn spawn_ground(&self, x: f64, y: f64) -> f64 {
+        let at = |x: f64, y: f64| self.height_at(x, y).unwrap_or_else(|| self.min_max().0 as f64);
+        [-0.5, 0.0, 0.5].iter().flat_map(|&ox| [-0.5, 0.0, 0.5].map(|oy| at(x + ox, y + oy))).fold(f64::MIN, f64::max)
+    }
+
     pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
         let fi = (x - self.x0) / self.h;
         let fj = (y - self.y0) / self.h;

@@ -10,7 +10,6 @@ pub struct LocalTile {
     pub heights: Vec<f32>,
     /// Spawn point in tile coordinates (m).
     pub spawn: [f64; 2],
-    pub spawn_height: f64,
     pub measured: f64,
     pub tread: Option<f64>,
 }
@@ -97,18 +96,7 @@ pub fn generate(kind: TileKind, n: usize, h: f64, cfg: &TerrainConfig, rng: &mut
     }
     let heights: Vec<f32> = z.iter().map(|&x| x as f32).collect();
     let (measured, tread) = measure(kind, &heights, n, h);
-    // Spawn on the highest point of a 1 m patch around the spawn point, so no foot starts inside
-    // the ground.
-    let (si, sj) = ((spawn[0] / h) as isize, (spawn[1] / h) as isize);
-    let r = (0.5 / h) as isize;
-    let mut spawn_height = f64::MIN;
-    for dj in -r..=r {
-        for di in -r..=r {
-            let (i, j) = ((si + di).clamp(0, n as isize - 1) as usize, (sj + dj).clamp(0, n as isize - 1) as usize);
-            spawn_height = spawn_height.max(heights[j * n + i] as f64);
-        }
-    }
-    LocalTile { heights, spawn, spawn_height, measured, tread }
+    LocalTile { heights, spawn, measured, tread }
 }
 
 /// Uniform noise on a lattice of spacing `len`, interpolated bilinearly to the samples.
