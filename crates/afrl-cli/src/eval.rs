@@ -2,7 +2,7 @@
 //! traversal rate that does not count a robot that stands still.
 
 use crate::play::{self, Conditions};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
@@ -72,6 +72,17 @@ fn reachable_steps(cfg: &afrl_sim::EnvConfig) -> f64 {
     (((g.tile_size - g.platform_size) / 2.0) / g.step_width).floor().max(1.0)
 }
 
+/// SHA-256 (first 16 hex digits) of a policy file and, if given, its config file.
+fn fingerprint(policy: &std::path::Path, config: Option<&std::path::Path>) -> Result<String> {
+    use sha2::Digest;
+    let mut h = sha2::Sha256::new();
+    for p in std::iter::once(policy).chain(config) {
+        h.update(std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?);
+        h.update([0u8]);
+    }
+    Ok(h.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect())
+}
+
 /// Evaluation reports kept in a JSON file by a caller's key, so that a rerun (of `ablate`,
 /// `report`) evaluates only what is new. Written after every new entry, so a kill loses nothing.
 pub struct EvalCache {
@@ -86,8 +97,12 @@ impl EvalCache {
         Self { path, entries }
     }
 
-    /// The report under `key`, evaluating `spec` (after printing `what`) when there is none.
+    /// The report under `key` for the policy and config files as they are now, evaluating
+    /// `spec` (after printing `what`) when there is none. The key is extended by a fingerprint of
+    /// the files' contents, so a policy retrained into the same path is evaluated again instead
+    /// of being shown with its predecessor's numbers.
     pub fn get_or_evaluate(&mut self, key: &str, spec: &EvalSpec, what: &str) -> Result<&serde_json::Value> {
+        let key = &format!("{key}|{}", fingerprint(&spec.policy, spec.config.as_deref())?);
         if !self.entries.contains_key(key) {
             eprintln!("evaluating {what}");
             let r = evaluate(spec).map_err(|e| e.context(format!("evaluating {what}")))?;
@@ -225,4 +240,24 @@ pub fn run(a: EvalArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod cache_tests {
+    use super::fingerprint;
+
+    #[test]
+    fn the_fingerprint_follows_the_files_contents_not_their_paths() {
+        let dir = std::env::temp_dir().join(format!("afrl-fingerprint-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (p, c) = (dir.join("policy.safetensors"), dir.join("config.toml"));
+        std::fs::write(&p, b"weights of the first run").unwrap();
+        std::fs::write(&c, b"[env]").unwrap();
+        let first = fingerprint(&p, Some(&c)).unwrap();
+        assert_eq!(first, fingerprint(&p, Some(&c)).unwrap());
+        assert_ne!(first, fingerprint(&p, None).unwrap(), "the config is part of it");
+        std::fs::write(&p, b"weights of a retrained run").unwrap();
+        assert_ne!(first, fingerprint(&p, Some(&c)).unwrap(), "a retrained policy at the same path is another entry");
+        assert!(fingerprint(&dir.join("missing"), None).unwrap_err().to_string().contains("missing"));
+    }
 }
