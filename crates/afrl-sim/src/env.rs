@@ -570,26 +570,19 @@ fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
     Err(format!("env snapshot was taken with a different env config: {}", diffs.join("; ")))
 }
 
+/// Both sides serialize one `EnvConfig` (no maps in it), so their objects have the same keys;
+/// what differs is a leaf or an array, reported by its dotted key.
 fn json_diff(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
-    use serde_json::Value;
     match (a, b) {
-        (Value::Object(x), Value::Object(y)) => {
-            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
-            for k in keys {
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+            for (k, u) in x {
                 let p = if path.is_empty() { format!("env.{k}") } else { format!("{path}.{k}") };
-                match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) => json_diff(&p, u, v, out),
-                    (u, v) => out.push(format!("{p} = {} in the snapshot, {} now", show(u), show(v))),
-                }
+                json_diff(&p, u, y.get(k).unwrap_or(&serde_json::Value::Null), out);
             }
         }
         _ if a != b => out.push(format!("{} = {a} in the snapshot, {b} now", if path.is_empty() { "env" } else { path })),
         _ => {}
     }
-}
-
-fn show(v: Option<&serde_json::Value>) -> String {
-    v.map_or_else(|| "absent".into(), |v| v.to_string())
 }
 
 #[cfg(test)]
