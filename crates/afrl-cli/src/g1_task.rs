@@ -107,6 +107,13 @@ impl afrl_ppo::VecEnv for G1Task {
         if self.env.ground().terrain.is_some() {
             let levels = self.env.terrain_levels();
             extras.push(("Episode/terrain_level".into(), levels.iter().sum::<usize>() as f32 / levels.len() as f32));
+            // The mean over all columns hides the one that matters: flat and slope rows rise
+            // long before the stairs rows do, so each kind's mean row is logged as well.
+            if self.env.config().terrain.spec == "grid" {
+                for (kind, mean) in levels_by_kind(&levels, &self.env.terrain_columns(), &self.env.config().terrain.generator.columns) {
+                    extras.push((format!("Episode/terrain_level/{kind}"), mean));
+                }
+            }
         }
         extras.push(("Env/fault_resets".into(), self.env.fault_resets() as f32));
         if let Some(sup) = &self.supervisor {
@@ -150,5 +157,36 @@ impl afrl_ppo::VecEnv for G1Task {
             }
             _ => Err("the checkpoint and this config disagree on [method.supervisor] enabled".into()),
         }
+    }
+}
+
+/// Mean row per column kind, in the grid's column order (columns of the same kind are pooled).
+fn levels_by_kind(levels: &[usize], columns: &[usize], grid: &[afrl_terrain::GridColumn]) -> Vec<(String, f32)> {
+    let mut sums: Vec<(String, usize, usize)> = Vec::new();
+    for (&level, &col) in levels.iter().zip(columns) {
+        let Some(c) = grid.get(col) else { continue };
+        match sums.iter_mut().find(|(k, _, _)| *k == c.kind) {
+            Some(e) => {
+                e.1 += level;
+                e.2 += 1;
+            }
+            None => sums.push((c.kind.clone(), level, 1)),
+        }
+    }
+    sums.into_iter().map(|(k, sum, n)| (k, sum as f32 / n as f32)).collect()
+}
+
+#[cfg(test)]
+mod level_tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_averaged_per_kind_and_columns_of_one_kind_are_pooled() {
+        let grid: Vec<afrl_terrain::GridColumn> = ["stairs", "flat", "stairs"]
+            .iter()
+            .map(|k| afrl_terrain::GridColumn { kind: k.to_string(), range: [0.0, 0.1] })
+            .collect();
+        let got = levels_by_kind(&[0, 4, 2, 9, 1], &[0, 1, 2, 1, 0], &grid);
+        assert_eq!(got, vec![("stairs".to_string(), 1.0), ("flat".to_string(), 6.5)]);
     }
 }

@@ -262,6 +262,11 @@ impl VecEnv {
         self.robots.iter().map(|r| r.state.level).collect()
     }
 
+    /// Terrain grid columns of all robots (which kind of tile each one trains on).
+    pub fn terrain_columns(&self) -> Vec<usize> {
+        self.robots.iter().map(|r| r.state.col).collect()
+    }
+
     pub fn ground(&self) -> &Ground {
         &self.task.ground
     }
