@@ -87,8 +87,31 @@ pub fn write_curves(run: &Path) -> Result<()> {
         }
         afrl_plot::line_chart(&run.join(file), &afrl_plot::Chart::new(title, "iteration", ylabel), &series)?;
     }
+    // One line per column kind of the grid (`Episode/terrain_level/<kind>`); the kinds are the
+    // run's own, so they are read from the log rather than listed above.
+    let mut kinds: Vec<String> = Vec::new();
+    for r in &rows {
+        for k in r.keys().filter(|k| k.starts_with(KIND_LEVEL)) {
+            if !kinds.contains(k) {
+                kinds.push(k.clone());
+            }
+        }
+    }
+    if !kinds.is_empty() {
+        let series: Vec<afrl_plot::Series> = kinds
+            .iter()
+            .map(|k| afrl_plot::Series {
+                label: k[KIND_LEVEL.len()..].to_string(),
+                points: rows.iter().filter_map(|r| Some((r.get("iteration")?.as_f64()?, r.get(k)?.as_f64()?))).collect(),
+            })
+            .collect();
+        let chart = afrl_plot::Chart::new("Terrain level (mean row) per column kind", "iteration", "row");
+        afrl_plot::line_chart(&run.join("curve_terrain_kinds.png"), &chart, &series)?;
+    }
     Ok(())
 }
+
+const KIND_LEVEL: &str = "Episode/terrain_level/";
 
 pub fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     let mut out = Vec::with_capacity(points.len());

@@ -246,6 +246,17 @@ fn the_linear_curriculum_raises_the_row_with_the_iteration() {
     assert_eq!(levels[0], 0.0, "{levels:?}");
     assert!(levels.windows(2).all(|w| w[1] >= w[0]), "{levels:?}");
     assert_eq!(*levels.last().unwrap(), 9.0, "{levels:?}");
+    // The linear curriculum gives every column the same row, so each kind's mean is that row;
+    // the run's curves include one line per kind.
+    let rows = numbers(&runs.join("l"));
+    let kinds: Vec<&String> = rows[0].keys().filter(|k| k.starts_with("Episode/terrain_level/")).collect();
+    assert!(kinds.len() >= 2, "one mean row per column kind: {:?}", rows[0].keys());
+    for r in &rows {
+        for k in &kinds {
+            assert_eq!(r[k.as_str()], r["Episode/terrain_level"], "{k} in {r:?}");
+        }
+    }
+    assert!(runs.join("l/curve_terrain_kinds.png").is_file());
 }
 
 #[test]
