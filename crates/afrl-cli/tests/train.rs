@@ -454,6 +454,12 @@ fn checkpoints_of_an_earlier_version_resume_exactly() {
         std::fs::write(runs.join("then.jsonl"), &scalars).unwrap();
         let (now, then) = (numbers(&run), numbers_in(&runs.join("then.jsonl")));
         assert_eq!(now.len(), 2, "{name}");
-        assert_eq!(now[1], then[1], "{name}: iteration 2 after the resume equals the original run's");
+        // Scalars added since (each grid column kind's mean row) are not in the old log; every
+        // scalar the original run logged must come back equal.
+        let added: Vec<&String> = now[1].keys().filter(|k| !then[1].contains_key(*k)).collect();
+        assert!(added.iter().all(|k| k.starts_with("Episode/terrain_level/")), "{name}: new scalars {added:?}");
+        let mut logged_then = now[1].clone();
+        logged_then.retain(|k, _| then[1].contains_key(k));
+        assert_eq!(logged_then, then[1], "{name}: iteration 2 after the resume equals the original run's");
     }
 }
