@@ -103,6 +103,16 @@ impl afrl_ppo::VecEnv for G1Task {
             }
             extras.push(("Episode/fall_rate".into(), eps.iter().filter(|e| e.fell).count() as f32 / n));
             extras.push(("Episode/time_out_rate".into(), eps.iter().filter(|e| e.time_out).count() as f32 / n));
+            // Which kind of tile the falls happen on: the randomization (pushes, friction) fells
+            // robots on flat tiles too, and only the rest is the terrain's doing.
+            if self.env.config().terrain.spec == "grid" {
+                let columns = self.env.terrain_columns();
+                let fell: Vec<usize> = eps.iter().map(|e| e.fell as usize).collect();
+                let cols: Vec<usize> = eps.iter().map(|e| columns[e.robot]).collect();
+                for (kind, rate) in mean_by_kind(&fell, &cols, &self.env.config().terrain.generator.columns) {
+                    extras.push((format!("Episode/fall_rate/{kind}"), rate));
+                }
+            }
         }
         if self.env.ground().terrain.is_some() {
             let levels = self.env.terrain_levels();
@@ -110,7 +120,7 @@ impl afrl_ppo::VecEnv for G1Task {
             // The mean over all columns hides the one that matters: flat and slope rows rise
             // long before the stairs rows do, so each kind's mean row is logged as well.
             if self.env.config().terrain.spec == "grid" {
-                for (kind, mean) in levels_by_kind(&levels, &self.env.terrain_columns(), &self.env.config().terrain.generator.columns) {
+                for (kind, mean) in mean_by_kind(&levels, &self.env.terrain_columns(), &self.env.config().terrain.generator.columns) {
                     extras.push((format!("Episode/terrain_level/{kind}"), mean));
                 }
             }
@@ -160,17 +170,18 @@ impl afrl_ppo::VecEnv for G1Task {
     }
 }
 
-/// Mean row per column kind, in the grid's column order (columns of the same kind are pooled).
-fn levels_by_kind(levels: &[usize], columns: &[usize], grid: &[afrl_terrain::GridColumn]) -> Vec<(String, f32)> {
+/// Mean of a per-robot count (terrain row, 0/1 fall) per column kind, in the grid's column order
+/// (columns of the same kind are pooled).
+fn mean_by_kind(values: &[usize], columns: &[usize], grid: &[afrl_terrain::GridColumn]) -> Vec<(String, f32)> {
     let mut sums: Vec<(String, usize, usize)> = Vec::new();
-    for (&level, &col) in levels.iter().zip(columns) {
+    for (&value, &col) in values.iter().zip(columns) {
         let Some(c) = grid.get(col) else { continue };
         match sums.iter_mut().find(|(k, _, _)| *k == c.kind) {
             Some(e) => {
-                e.1 += level;
+                e.1 += value;
                 e.2 += 1;
             }
-            None => sums.push((c.kind.clone(), level, 1)),
+            None => sums.push((c.kind.clone(), value, 1)),
         }
     }
     sums.into_iter().map(|(k, sum, n)| (k, sum as f32 / n as f32)).collect()
@@ -186,7 +197,7 @@ mod level_tests {
             .iter()
             .map(|k| afrl_terrain::GridColumn { kind: k.to_string(), range: [0.0, 0.1] })
             .collect();
-        let got = levels_by_kind(&[0, 4, 2, 9, 1], &[0, 1, 2, 1, 0], &grid);
+        let got = mean_by_kind(&[0, 4, 2, 9, 1], &[0, 1, 2, 1, 0], &grid);
         assert_eq!(got, vec![("stairs".to_string(), 1.0), ("flat".to_string(), 6.5)]);
     }
 }

@@ -257,6 +257,12 @@ fn the_linear_curriculum_raises_the_row_with_the_iteration() {
         }
     }
     assert!(runs.join("l/curve_terrain_kinds.png").is_file());
+    // Every episode ends within the iteration (0.1 s episodes); each kind's fall rate is a rate.
+    for r in &rows {
+        let falls: Vec<f64> = r.iter().filter(|(k, _)| k.starts_with("Episode/fall_rate/")).map(|(_, v)| v.as_f64().unwrap()).collect();
+        assert_eq!(falls.len(), kinds.len(), "{r:?}");
+        assert!(falls.iter().all(|f| (0.0..=1.0).contains(f)), "{falls:?}");
+    }
 }
 
 #[test]
@@ -457,7 +463,7 @@ fn checkpoints_of_an_earlier_version_resume_exactly() {
         // Scalars added since (each grid column kind's mean row) are not in the old log; every
         // scalar the original run logged must come back equal.
         let added: Vec<&String> = now[1].keys().filter(|k| !then[1].contains_key(*k)).collect();
-        assert!(added.iter().all(|k| k.starts_with("Episode/terrain_level/")), "{name}: new scalars {added:?}");
+        assert!(added.iter().all(|k| k.starts_with("Episode/terrain_level/") || k.starts_with("Episode/fall_rate/")), "{name}: new scalars {added:?}");
         let mut logged_then = now[1].clone();
         logged_then.retain(|k, _| then[1].contains_key(k));
         assert_eq!(logged_then, then[1], "{name}: iteration 2 after the resume equals the original run's");
