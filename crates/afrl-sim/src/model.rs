@@ -223,7 +223,7 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
        within 3 m on a flat heightfield (issue 8). Only ground-heightfield pairs use CCD here;
        plane contacts are analytic and unchanged. -->
   <option timestep="{ts}"><flag nativeccd="disable"/></option>
-  <size memory="256K"/>
+  <size memory="1M"/>
   <asset>
     {assets}
   </asset>
