@@ -92,6 +92,9 @@ impl afrl_ppo::VecEnv for G1Task {
             tc.update(&mut self.env).expect("terrain controller scales fit the env");
         }
         let mut extras = Vec::new();
+        // Each robot's grid column, read once for the per-kind scalars below (none off the grid).
+        let grid = &self.env.config().terrain.generator.columns;
+        let columns = (self.env.config().terrain.spec == "grid").then(|| self.env.terrain_columns());
         let eps = self.env.finished_episodes();
         if !eps.is_empty() {
             let n = eps.len() as f32;
@@ -105,11 +108,10 @@ impl afrl_ppo::VecEnv for G1Task {
             extras.push(("Episode/time_out_rate".into(), eps.iter().filter(|e| e.time_out).count() as f32 / n));
             // Which kind of tile the falls happen on: the randomization (pushes, friction) fells
             // robots on flat tiles too, and only the rest is the terrain's doing.
-            if self.env.config().terrain.spec == "grid" {
-                let columns = self.env.terrain_columns();
+            if let Some(columns) = &columns {
                 let fell: Vec<usize> = eps.iter().map(|e| e.fell as usize).collect();
                 let cols: Vec<usize> = eps.iter().map(|e| columns[e.robot]).collect();
-                for (kind, rate) in mean_by_kind(&fell, &cols, &self.env.config().terrain.generator.columns) {
+                for (kind, rate) in mean_by_kind(&fell, &cols, grid) {
                     extras.push((format!("Episode/fall_rate/{kind}"), rate));
                 }
             }
@@ -119,8 +121,8 @@ impl afrl_ppo::VecEnv for G1Task {
             extras.push(("Episode/terrain_level".into(), levels.iter().sum::<usize>() as f32 / levels.len() as f32));
             // The mean over all columns hides the one that matters: flat and slope rows rise
             // long before the stairs rows do, so each kind's mean row is logged as well.
-            if self.env.config().terrain.spec == "grid" {
-                for (kind, mean) in mean_by_kind(&levels, &self.env.terrain_columns(), &self.env.config().terrain.generator.columns) {
+            if let Some(columns) = &columns {
+                for (kind, mean) in mean_by_kind(&levels, columns, grid) {
                     extras.push((format!("Episode/terrain_level/{kind}"), mean));
                 }
             }
