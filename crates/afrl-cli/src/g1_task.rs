@@ -167,7 +167,14 @@ impl afrl_ppo::VecEnv for G1Task {
                 self.env.restore(&state.env)?;
                 sup.restore(s)
             }
-            _ => Err("the checkpoint and this config disagree on [method.supervisor] enabled".into()),
+            // Switching the supervisor on at a resume forks a fixed-weight run into an AF-RL
+            // one from the same optimizer, curriculum and robots: the supervisor starts fresh.
+            (Some(_), None) => {
+                eprintln!("note: the checkpoint was trained without [method.supervisor]; the supervisor starts fresh at this iteration");
+                self.env.restore(&state.env)
+            }
+            // The other way round would drop the supervisor's state without a trace.
+            (None, Some(_)) => Err("the checkpoint was trained with [method.supervisor] enabled and this config disables it".into()),
         }
     }
 }

@@ -291,6 +291,20 @@ fn the_fuzzy_supervisor_drives_training_and_resumes_exactly() {
     let (code, _, err) = train(&["method.supervisor.enabled=false".into(), "train.iterations=5".into()], &["--resume", ckpt.to_str().unwrap()]);
     assert_ne!(code, 0);
     assert!(err.contains("method.supervisor"), "{err}");
+    // The other way round forks a fixed-weight run into a supervised one: the supervisor starts
+    // fresh and drives the resumed iterations.
+    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "plain"]);
+    assert_eq!(code, 0, "{err}");
+    let plain = runs.join("plain/checkpoints/model_2.safetensors");
+    let (code, _, err) =
+        train(&["method.supervisor.enabled=true".into(), "train.iterations=3".into()], &["--resume", plain.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("supervisor starts fresh"), "{err}");
+    let rows = numbers(&runs.join("plain"));
+    assert_eq!(rows.len(), 3);
+    assert!(rows[..2].iter().all(|r| !r.contains_key("Method/penalty_multiplier")), "{rows:?}");
+    let m = rows[2]["Method/penalty_multiplier"].as_f64().unwrap();
+    assert!((0.5..=4.0).contains(&m), "{m}");
 }
 
 #[test]
