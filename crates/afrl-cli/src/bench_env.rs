@@ -27,7 +27,7 @@ pub struct BenchEnvArgs {
     /// Also time the env on this terrain spec, next to flat ground.
     #[arg(long)]
     terrain: Option<String>,
-    /// Also time the bare loop on MuJoCo's batch API (mjb_apply).
+    /// Also time the bare loop on MuJoCo's batch API (mjb_apply), and on rayon over data of one shared model.
     #[arg(long)]
     batch_api: bool,
     /// Print one JSON object.
@@ -73,6 +73,9 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         );
         if let Some(b) = r.mjb_apply_transitions_per_s {
             println!("bare loop on MuJoCo's batch API (mjb_apply): {b:.0} transitions/s");
+        }
+        if let Some(b) = r.shared_model_transitions_per_s {
+            println!("bare loop on rayon over data of one shared model: {b:.0} transitions/s");
         }
     }
     Ok(())

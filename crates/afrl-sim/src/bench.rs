@@ -21,6 +21,9 @@ pub struct EnvBench {
     pub ratio: f64,
     /// The same bare loop run by MuJoCo's batch API (`mjb_apply` on persistent data), if asked.
     pub mjb_apply_transitions_per_s: Option<f64>,
+    /// The same bare loop on rayon with every robot's data made from one shared model (asked
+    /// with the batch API): it separates what model sharing buys from what the batch API does.
+    pub shared_model_transitions_per_s: Option<f64>,
     pub env_resets: usize,
     pub raw_resets: usize,
 }
@@ -140,6 +143,44 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
     } else {
         None
     };
+    let shared_model_transitions_per_s = if with_batch_api {
+        use mujoco_rs::mujoco_c::{mjData, mjModel, mj_deleteData, mj_makeData};
+        struct Shared(*const mjModel);
+        unsafe impl Sync for Shared {}
+        impl Shared {
+            fn get(&self) -> *const mjModel {
+                self.0
+            }
+        }
+        struct Owned(*mut mjData);
+        unsafe impl Send for Owned {}
+        let shared = Shared(model.ffi() as *const mjModel);
+        let mut datas: Vec<Owned> = (0..robots).map(|_| Owned(unsafe { mj_makeData(shared.0) })).collect();
+        assert!(datas.iter().all(|d| !d.0.is_null()), "mj_makeData failed (out of memory)");
+        let round = |d: &mut Owned| unsafe { bare.round(shared.get(), d.0) };
+        pool.install(|| {
+            for _ in 0..10 {
+                datas.par_iter_mut().for_each(|d| {
+                    round(d);
+                });
+            }
+        });
+        let t3 = Instant::now();
+        pool.install(|| {
+            for _ in 0..steps {
+                datas.par_iter_mut().for_each(|d| {
+                    round(d);
+                });
+            }
+        });
+        let tps = transitions / t3.elapsed().as_secs_f64();
+        for d in datas {
+            unsafe { mj_deleteData(d.0) };
+        }
+        Some(tps)
+    } else {
+        None
+    };
     let env_tps = transitions / env_s;
     let raw_tps = transitions / raw_s;
     Ok(EnvBench {
@@ -153,6 +194,7 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
         raw_physics_steps_per_s: raw_tps * decimation as f64,
         ratio: env_tps / raw_tps,
         mjb_apply_transitions_per_s,
+        shared_model_transitions_per_s,
         env_resets,
         raw_resets,
     })
