@@ -46,9 +46,37 @@ pub struct Sim2SimArgs {
     /// keeping the primitive collision geoms.
     #[arg(long)]
     strip_meshes: bool,
+    /// Runs from this many starts. Trial 0 is Unitree's (the model's reference pose); each
+    /// later trial k shifts the start by seeded offsets (x within half a tread, y ±0.3 m, yaw
+    /// ±0.2 rad), so a success rate on box stairs does not rest on one trajectory.
+    #[arg(long, default_value_t = 1)]
+    trials: usize,
+    /// Seed of the start offsets (trial k draws from seed + k).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// Where a trial starts, relative to the model's reference pose.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+struct Start {
+    dx: f64,
+    dy: f64,
+    yaw: f64,
+}
+
+impl Start {
+    fn of_trial(k: usize, seed: u64, tread: f64) -> Self {
+        use rand::{Rng, SeedableRng};
+        if k == 0 {
+            return Self::default();
+        }
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed.wrapping_add(k as u64));
+        let half = 0.5 * tread;
+        Self { dx: rng.random_range(-half..=half), dy: rng.random_range(-0.3..=0.3), yaw: rng.random_range(-0.2..=0.2) }
+    }
 }
 
 /// The keys of Unitree's deploy YAML for the G1 (`deploy/deploy_mujoco/configs/g1.yaml`).
@@ -237,11 +265,23 @@ fn gravity_in_base(q: &[f64]) -> [f64; 3] {
 }
 
 #[derive(serde::Serialize)]
+struct TrialReport {
+    start: Start,
+    fell: bool,
+    seconds_upright: f64,
+    dx_m: f64,
+    steps_climbed: Option<i64>,
+}
+
+#[derive(serde::Serialize)]
 struct Sim2SimReport {
     #[serde(flatten)]
     play: PlayReport,
+    /// Whether any trial fell; `seconds_upright` is the mean over trials.
     fell: bool,
     seconds_upright: f64,
+    trials: usize,
+    per_trial: Vec<TrialReport>,
     xml: String,
     policy: String,
     height_scan: bool,
@@ -270,7 +310,12 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
     };
     let spec: afrl_terrain::TerrainSpec = a.terrain.parse()?;
     let terrain = BoxTerrain::from_spec(&spec, a.tread, a.stair_steps, cmd[0] * seconds)?;
-    let mut policy = DeployPolicy::load(&policy_path).with_context(|| format!("loading policy {}", policy_path.display()))?;
+    if a.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let load = || DeployPolicy::load(&policy_path).with_context(|| format!("loading policy {}", policy_path.display()));
+    let mut policy_first = Some(load()?);
+    let policy = policy_first.as_ref().expect("just loaded");
     let n = cfg.num_actions;
     if policy.num_actions() != n {
         bail!("{} outputs {} actions, the deploy YAML's num_actions is {n}", policy_path.display(), policy.num_actions());
@@ -283,11 +328,30 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
     };
     let model = scene(&xml_path, &terrain, a.strip_meshes, cfg.simulation_dt)?;
     check_model(&model, n, &xml_path)?;
-    let outcome = simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg))?;
+    let mut outcomes = Vec::with_capacity(a.trials);
+    for k in 0..a.trials {
+        // A fresh policy per trial: its recurrent state starts from zero, as on a robot.
+        let mut policy = if k == 0 { policy_first.take().expect("first trial") } else { load()? };
+        let start = Start::of_trial(k, a.seed, a.tread);
+        outcomes.push((start, simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg), start)?));
+    }
+    let per_trial: Vec<TrialReport> = outcomes
+        .iter()
+        .map(|(start, o)| TrialReport {
+            start: *start,
+            fell: o.fell,
+            seconds_upright: o.seconds_upright,
+            dx_m: o.dx,
+            steps_climbed: (terrain.rise > 0.0).then_some(o.steps_gained),
+        })
+        .collect();
+    let all: Vec<&Outcome> = outcomes.iter().map(|(_, o)| o).collect();
     let r = Sim2SimReport {
-        play: outcome.report(&cfg, cmd, seconds, &a.terrain, &terrain),
-        fell: outcome.fell,
-        seconds_upright: outcome.seconds_upright,
+        play: Outcome::report(&all, &cfg, cmd, seconds, &a.terrain, &terrain),
+        fell: all.iter().any(|o| o.fell),
+        seconds_upright: all.iter().map(|o| o.seconds_upright).sum::<f64>() / all.len() as f64,
+        trials: a.trials,
+        per_trial,
         xml: xml_path.display().to_string(),
         policy: policy_path.display().to_string(),
         height_scan,
@@ -322,24 +386,28 @@ struct Outcome {
 }
 
 impl Outcome {
-    fn report(&self, cfg: &DeployConfig, cmd: [f64; 3], seconds: f64, spec: &str, t: &BoxTerrain) -> PlayReport {
+    /// The trials as one report: rates over trials, means of the rest.
+    fn report(all: &[&Outcome], cfg: &DeployConfig, cmd: [f64; 3], seconds: f64, spec: &str, t: &BoxTerrain) -> PlayReport {
+        let n = all.len() as f64;
+        let mean = |f: &dyn Fn(&Outcome) -> f64| all.iter().map(|o| f(o)).sum::<f64>() / n;
+        let falls = all.iter().filter(|o| o.fell).count();
         PlayReport {
-            robots: 1,
+            robots: all.len(),
             seconds,
             command: cmd,
             sim_dt: cfg.simulation_dt,
             decimation: cfg.control_decimation,
-            survival_rate: if self.fell { 0.0 } else { 1.0 },
-            falls: self.fell as usize,
+            survival_rate: 1.0 - falls as f64 / n,
+            falls,
             edge_reached: 0,
             border_m: 0.0,
-            mean_dx_m: self.dx,
-            mean_vx_mps: self.dx / self.seconds_upright.max(1e-9),
-            tracking_error_mps: self.tracking_error,
-            mean_abs_yaw_rate_error: self.yaw_rate_error,
+            mean_dx_m: mean(&|o| o.dx),
+            mean_vx_mps: mean(&|o| o.dx / o.seconds_upright.max(1e-9)),
+            tracking_error_mps: mean(&|o| o.tracking_error),
+            mean_abs_yaw_rate_error: mean(&|o| o.yaw_rate_error),
             terrain: format!("{spec} (boxes)"),
-            mean_dz_m: self.dz,
-            mean_steps_climbed: (t.rise > 0.0).then_some(self.steps_gained as f64),
+            mean_dz_m: mean(&|o| o.dz),
+            mean_steps_climbed: (t.rise > 0.0).then(|| mean(&|o| o.steps_gained as f64)),
             fault_resets: 0,
             per_robot: Vec::new(),
         }
@@ -361,11 +429,21 @@ fn ground_height(d: &mut mujoco_rs::prelude::MjData<&MjModel>, x: f64, y: f64, t
     f64::NEG_INFINITY
 }
 
-fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>) -> Result<Outcome> {
+#[allow(clippy::too_many_arguments)]
+fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>, start: Start) -> Result<Outcome> {
     let n = cfg.num_actions;
     let mut d = model.make_data();
     // Unitree starts from the model's reference pose; a descending start stands on the platform.
     d.qpos_mut()[2] += terrain.start_height();
+    if start.dx != 0.0 || start.dy != 0.0 || start.yaw != 0.0 {
+        let q = d.qpos_mut();
+        q[0] += start.dx;
+        q[1] += start.dy;
+        let (w, x, y, z) = (q[3], q[4], q[5], q[6]);
+        let (c, s) = ((0.5 * start.yaw).cos(), (0.5 * start.yaw).sin());
+        // A yaw about the world z axis, applied before the pose's own rotation.
+        [q[3], q[4], q[5], q[6]] = [c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w];
+    }
     d.forward();
     let x0 = d.qpos()[0];
     let z0 = terrain.height_at(x0);

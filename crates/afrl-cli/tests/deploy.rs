@@ -112,6 +112,39 @@ fn sim2sim_box_stairs_report_steps() {
 }
 
 #[test]
+fn sim2sim_trials_start_apart_and_trial_zero_is_unitrees_start() {
+    let yaml = repo("configs/deploy/g1-afrl-mjcf.yaml");
+    let y = yaml.to_str().unwrap();
+    let (code, one, stderr) = afrl(&["sim2sim", "--deploy-yaml", y, "--terrain", "stairs:0.1", "--seconds", "3", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let (code, three, stderr) = afrl(&["sim2sim", "--deploy-yaml", y, "--terrain", "stairs:0.1", "--seconds", "3", "--trials", "3", "--seed", "7", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let (one, three) = (json(&one), json(&three));
+    let trials = three["per_trial"].as_array().unwrap();
+    assert_eq!(trials.len(), 3);
+    assert_eq!(three["robots"], 3);
+    // Trial 0 is the single run, number for number.
+    assert_eq!(trials[0]["start"]["dx"], 0.0);
+    assert_eq!(trials[0]["dx_m"], one["mean_dx_m"], "{three}");
+    assert_eq!(trials[0]["fell"], one["fell"]);
+    // The others start elsewhere, within the stated ranges, and the rates are over trials.
+    for t in &trials[1..] {
+        let s = &t["start"];
+        let (dx, dy, yaw) = (s["dx"].as_f64().unwrap(), s["dy"].as_f64().unwrap(), s["yaw"].as_f64().unwrap());
+        assert!(dx != 0.0 && dx.abs() <= 0.155 && dy.abs() <= 0.3 && yaw.abs() <= 0.2, "{s}");
+    }
+    assert_ne!(trials[1]["dx_m"], trials[2]["dx_m"]);
+    let falls = trials.iter().filter(|t| t["fell"] == true).count();
+    assert_eq!(three["falls"], falls);
+    assert!((three["survival_rate"].as_f64().unwrap() - (1.0 - falls as f64 / 3.0)).abs() < 1e-12);
+    let steps: f64 = trials.iter().map(|t| t["steps_climbed"].as_f64().unwrap()).sum::<f64>() / 3.0;
+    assert!((three["mean_steps_climbed"].as_f64().unwrap() - steps).abs() < 1e-12);
+    let (code, _, stderr) = afrl(&["sim2sim", "--deploy-yaml", y, "--trials", "0"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--trials"), "{stderr}");
+}
+
+#[test]
 fn sim2sim_names_bad_input() {
     let good = std::fs::read_to_string(repo("configs/deploy/g1-afrl-mjcf.yaml")).unwrap();
     let walker_abs = walker().canonicalize().unwrap();
