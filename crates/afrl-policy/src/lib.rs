@@ -133,7 +133,14 @@ impl Actor {
 
     pub fn load(path: &Path) -> Result<Self, PolicyError> {
         let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io { path: p.clone(), source })?;
+        let mut bytes = std::fs::read(path).map_err(|source| PolicyError::Io { path: p.clone(), source })?;
+        // A gzipped checkpoint, as docs/results commits them, is read as it is.
+        if path.extension().is_some_and(|e| e == "gz") {
+            let mut out = Vec::new();
+            std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(&bytes[..]), &mut out)
+                .map_err(|e| PolicyError::Format { path: p.clone(), reason: format!("decompressing: {e}") })?;
+            bytes = out;
+        }
         Self::from_bytes(&bytes, &p)
     }
 

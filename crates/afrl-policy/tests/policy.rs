@@ -74,6 +74,13 @@ fn safetensors_round_trip_keeps_every_weight() {
     let bytes = a.to_safetensors();
     let b = Actor::from_bytes(&bytes, "mem").unwrap();
     assert_eq!(a, b);
+    // A gzipped file loads the same actor.
+    let gz = std::env::temp_dir().join(format!("afrl-policy-{}.safetensors.gz", std::process::id()));
+    let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut enc, &bytes).unwrap();
+    enc.finish().unwrap();
+    assert_eq!(Actor::load(&gz).unwrap(), a);
+    std::fs::remove_file(&gz).unwrap();
 }
 
 fn g1_shaped(skip: &str, bad_shape: &str) -> Vec<u8> {

@@ -297,6 +297,15 @@ impl Learner {
     }
 }
 
+/// A file's bytes; a `.gz` file (as checkpoints are committed) is decompressed, so that one
+/// can start from it as it is.
 fn read(path: &Path) -> Result<Vec<u8>, PpoError> {
-    fs::read(path).map_err(|e| PpoError::Checkpoint(format!("reading {}: {e}", path.display())))
+    let bytes = fs::read(path).map_err(|e| PpoError::Checkpoint(format!("reading {}: {e}", path.display())))?;
+    if !path.extension().is_some_and(|e| e == "gz") {
+        return Ok(bytes);
+    }
+    let mut out = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(&bytes[..]), &mut out)
+        .map_err(|e| PpoError::Checkpoint(format!("decompressing {}: {e}", path.display())))?;
+    Ok(out)
 }

@@ -55,6 +55,18 @@ fn resume_reproduces_straight_run() {
     init.load_weights(&ckpt).unwrap();
     assert_ne!(before, init.params);
     assert_eq!(init.adam.step, 0);
+
+    // A gzipped checkpoint (as docs/results commits them) gives the same weights.
+    let gz = dir.join("model_2.safetensors.gz");
+    let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut enc, &std::fs::read(&ckpt).unwrap()).unwrap();
+    enc.finish().unwrap();
+    let mut from_gz = Learner::for_env(config(), &env).unwrap();
+    from_gz.load_weights(&gz).unwrap();
+    assert_eq!(from_gz.params, init.params);
+    std::fs::write(&gz, b"not gzip").unwrap();
+    let err = Learner::for_env(config(), &env).unwrap().load_weights(&gz).unwrap_err().to_string();
+    assert!(err.contains("decompressing"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
