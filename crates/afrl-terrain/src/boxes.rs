@@ -44,7 +44,9 @@ impl BoxTerrain {
         let first_riser_x = 0.5;
         let flight = steps as f64 * tread;
         let landing = (distance.abs() + 2.0 - first_riser_x - flight).max(3.0);
-        Ok(Self { rise, tread, steps: if rise > 0.0 { steps } else { 0 }, first_riser_x, down, landing, half_width: 2.0 })
+        // As wide as the walk is long: a robot whose heading drifts must not fall off the side
+        // of a landing, or a side fall would count as a failure to climb.
+        Ok(Self { rise, tread, steps: if rise > 0.0 { steps } else { 0 }, first_riser_x, down, landing, half_width: distance.abs().max(2.0) })
     }
 
     /// Height of the start platform the robot stands on (m).
