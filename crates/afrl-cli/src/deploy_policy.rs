@@ -36,6 +36,17 @@ impl DeployPolicy {
         }
     }
 
+    /// Recurrent state back to zero, as at load: a new episode on the robot.
+    pub fn reset(&mut self) -> Result<()> {
+        match self {
+            Self::Native(p) => {
+                p.reset(&[true]);
+                Ok(())
+            }
+            Self::Onnx(p) => p.reset(),
+        }
+    }
+
     /// The mean action for one observation; advances the recurrent state.
     pub fn act(&mut self, obs: &[f32], action: &mut [f32]) -> Result<()> {
         match self {

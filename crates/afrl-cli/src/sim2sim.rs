@@ -313,9 +313,7 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
     if a.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let load = || DeployPolicy::load(&policy_path).with_context(|| format!("loading policy {}", policy_path.display()));
-    let mut policy_first = Some(load()?);
-    let policy = policy_first.as_ref().expect("just loaded");
+    let mut policy = DeployPolicy::load(&policy_path).with_context(|| format!("loading policy {}", policy_path.display()))?;
     let n = cfg.num_actions;
     if policy.num_actions() != n {
         bail!("{} outputs {} actions, the deploy YAML's num_actions is {n}", policy_path.display(), policy.num_actions());
@@ -330,8 +328,8 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
     check_model(&model, n, &xml_path)?;
     let mut outcomes = Vec::with_capacity(a.trials);
     for k in 0..a.trials {
-        // A fresh policy per trial: its recurrent state starts from zero, as on a robot.
-        let mut policy = if k == 0 { policy_first.take().expect("first trial") } else { load()? };
+        // Each trial's recurrent state starts from zero, as on a robot.
+        policy.reset()?;
         let start = Start::of_trial(k, a.seed, a.tread);
         outcomes.push((start, simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg), start)?));
     }
