@@ -227,12 +227,16 @@ fn seed_dir(root: &Path, variant: &str, seed: u64) -> PathBuf {
 /// child's output goes to its seed directory's `train.log`.
 fn train_all(plans: &[Plan], seeds: &[u64], root: &Path, jobs: usize) -> Result<()> {
     let exe = std::env::current_exe()?;
-    let mut queue = Vec::new();
     for p in plans {
         if !p.pipeline_path.is_file() || p.pipeline_path.starts_with(root) {
             std::fs::write(&p.pipeline_path, toml::to_string(&p.pipeline)?)?;
         }
-        for &s in seeds {
+    }
+    // Seed-major: an ablation stopped part-way has whole seeds of every variant to compare,
+    // not all seeds of the first variants and none of the last.
+    let mut queue = Vec::new();
+    for &s in seeds {
+        for p in plans {
             queue.push((p, s));
         }
     }

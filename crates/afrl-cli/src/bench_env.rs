@@ -30,9 +30,49 @@ pub struct BenchEnvArgs {
     /// Also time the bare loop on MuJoCo's batch API (mjb_apply), and on rayon over data of one shared model.
     #[arg(long)]
     batch_api: bool,
+    /// Also time the env with the robots' friction and added mass drawn per bucket of robots
+    /// (`domain_rand.buckets = N`), a bucket's robots sharing one MuJoCo model, against
+    /// per-robot draws and model copies (alternating, `--reps` times each).
+    #[arg(long)]
+    shared_buckets: Option<usize>,
+    /// Repetitions of each side of `--shared-buckets`.
+    #[arg(long, default_value_t = 3)]
+    reps: usize,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// Per-robot draws on own model copies against bucketed draws on shared models, alternating
+/// so that a change in machine load hits both sides alike.
+fn compare_sharing(cfg: &afrl_sim::config::EnvConfig, buckets: usize, a: &BenchEnvArgs) -> Result<serde_json::Value> {
+    let mut own_cfg = cfg.clone();
+    own_cfg.share_models = false;
+    own_cfg.domain_rand.buckets = 0;
+    let mut shared_cfg = cfg.clone();
+    shared_cfg.share_models = true;
+    shared_cfg.domain_rand.buckets = buckets;
+    let models = afrl_sim::VecEnv::new(shared_cfg.clone(), a.robots, a.seed)?.num_shared_models();
+    let (mut own, mut shared, mut own_cpu, mut shared_cpu) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..a.reps.max(1) {
+        let (w, c) = afrl_sim::bench::bench_env_timed(own_cfg.clone(), a.robots, a.steps, a.seed)?;
+        own.push(w);
+        own_cpu.push(c);
+        let (w, c) = afrl_sim::bench::bench_env_timed(shared_cfg.clone(), a.robots, a.steps, a.seed)?;
+        shared.push(w);
+        shared_cpu.push(c);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    Ok(serde_json::json!({
+        "buckets": buckets,
+        "shared_models": models,
+        "own_models_transitions_per_s": own,
+        "shared_models_transitions_per_s": shared,
+        "shared_over_own": mean(&shared) / mean(&own),
+        "own_models_transitions_per_cpu_s": own_cpu,
+        "shared_models_transitions_per_cpu_s": shared_cpu,
+        "shared_over_own_cpu": mean(&shared_cpu) / mean(&own_cpu),
+    }))
 }
 
 pub fn run(a: BenchEnvArgs) -> Result<()> {
@@ -54,6 +94,14 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         }
         None => None,
     };
+    let sharing = match a.shared_buckets {
+        Some(0) => anyhow::bail!("--shared-buckets must be at least 1"),
+        Some(b) if cfg.terrain.parsed_spec()? != afrl_terrain::TerrainSpec::Plane => {
+            anyhow::bail!("--shared-buckets {b}: models are shared only on the plane (each terrain robot's model holds its heightfield window); this config's terrain is `{}`", cfg.terrain.spec)
+        }
+        Some(b) => Some(compare_sharing(&cfg, b, &a)?),
+        None => None,
+    };
     let r = afrl_sim::bench::bench_env(cfg, a.robots, a.steps, a.seed, a.batch_api)?;
     if a.json {
         let mut v = serde_json::to_value(&r)?;
@@ -62,8 +110,17 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
             v["terrain_env_transitions_per_s"] = t.into();
             v["terrain_over_flat"] = (t / r.env_transitions_per_s).into();
         }
+        if let Some(c) = &sharing {
+            v["model_sharing"] = c.clone();
+        }
         println!("{v}");
     } else {
+        if let Some(c) = &sharing {
+            println!(
+                "{} buckets, {} shared models: env {:.2} x per-robot copies in wall time, {:.2} x in CPU time (own {:?}, shared {:?} transitions/s)",
+                c["buckets"], c["shared_models"], c["shared_over_own"].as_f64().unwrap_or(f64::NAN), c["shared_over_own_cpu"].as_f64().unwrap_or(f64::NAN), c["own_models_transitions_per_s"], c["shared_models_transitions_per_s"]
+            );
+        }
         if let (Some(spec), Some(t)) = (&a.terrain, terrain) {
             println!("on {spec}: env {t:.0} transitions/s ({:.2} x flat)", t / r.env_transitions_per_s);
         }

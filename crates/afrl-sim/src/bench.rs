@@ -70,16 +70,32 @@ impl BareLoop {
 
 /// Transitions/s of the env alone (zero actions), e.g. on a terrain.
 pub fn bench_env_only(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<f64, EnvError> {
+    Ok(bench_env_timed(cfg, robots, steps, seed)?.0)
+}
+
+/// CPU seconds used so far by all threads of this process.
+fn process_cpu_seconds() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// Transitions per wall-clock second and per CPU second of the env alone (zero actions). The
+/// second is less sensitive to other processes on the machine than the first (it still feels
+/// their use of the shared caches and cores).
+pub fn bench_env_timed(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -> Result<(f64, f64), EnvError> {
     let mut env = VecEnv::new(cfg, robots, seed)?;
     let actions = vec![0.0f32; robots * NUM_ACTIONS];
     for _ in 0..10 {
         env.step(&actions)?;
     }
-    let t0 = Instant::now();
+    let (t0, c0) = (Instant::now(), process_cpu_seconds());
     for _ in 0..steps {
         env.step(&actions)?;
     }
-    Ok((robots * steps) as f64 / t0.elapsed().as_secs_f64())
+    let n = (robots * steps) as f64;
+    Ok((n / t0.elapsed().as_secs_f64(), n / (process_cpu_seconds() - c0)))
 }
 
 /// Runs `steps` policy steps of the env (zero actions: the PD controller holds the default pose
@@ -110,7 +126,7 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
     let layout = Layout::new(&model, cfg.rewards.soft_dof_pos_limit)?;
     let pool = thread_pool(cfg.threads)?;
     let bare = BareLoop { qadr: layout.qadr, vadr: layout.vadr, kp: cfg.control.kp, kd: cfg.control.kd, spawn: cfg.init.spawn_height, decimation };
-    let mut datas: Vec<mj::Data> = (0..robots).map(|_| mj::Data::new(Box::new(model.clone()))).collect();
+    let mut datas: Vec<mj::Data> = (0..robots).map(|_| mj::Data::new(model.clone().into())).collect();
     let round = |d: &mut mj::Data| -> usize {
         let m: *const mujoco_rs::mujoco_c::mjModel = d.model().ffi();
         unsafe { bare.round(m, d.ffi_mut()) }

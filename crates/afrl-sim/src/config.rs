@@ -23,6 +23,9 @@ pub struct EnvConfig {
     pub height_scan: HeightScanConfig,
     /// Worker threads for stepping robots; 0 = one per logical CPU.
     pub threads: usize,
+    /// On the plane, robots with equal randomized parameters step data of one shared MuJoCo
+    /// model instead of a copy each (the same physics, bit for bit; faster, less memory).
+    pub share_models: bool,
 }
 
 impl Default for EnvConfig {
@@ -41,6 +44,7 @@ impl Default for EnvConfig {
             terrain: TerrainSetup::default(),
             height_scan: HeightScanConfig::default(),
             threads: 0,
+            share_models: true,
         }
     }
 }
@@ -178,6 +182,11 @@ pub struct DomainRandConfig {
     pub friction_combine: FrictionCombine,
     pub randomize_base_mass: bool,
     pub added_mass_range: [f64; 2],
+    /// 0: each robot draws its own friction and added mass. K > 0: the robots are cut into K
+    /// contiguous blocks (as terrain columns are) and each block draws one friction and one
+    /// added mass that all its robots have (legged_gym draws friction from 64 buckets); on the
+    /// plane a block's robots then share one MuJoCo model (`share_models`).
+    pub buckets: usize,
     pub push_robots: bool,
     pub push_interval_s: f64,
     pub max_push_vel_xy: f64,
@@ -191,6 +200,7 @@ impl Default for DomainRandConfig {
             friction_combine: FrictionCombine::Average,
             randomize_base_mass: true,
             added_mass_range: [-1.0, 3.0],
+            buckets: 0,
             push_robots: true,
             push_interval_s: 5.0,
             max_push_vel_xy: 1.5,
@@ -202,6 +212,14 @@ impl DomainRandConfig {
     /// The nominal robot: friction 1.0, no added mass, no pushes.
     pub fn nominal() -> Self {
         Self { randomize_friction: false, randomize_base_mass: false, push_robots: false, ..Self::default() }
+    }
+
+    /// A robot's (or a bucket's) friction coefficient and added pelvis mass, drawn once when
+    /// the robot is built.
+    pub fn draw(&self, rng: &mut impl rand::Rng) -> (f64, f64) {
+        let friction = if self.randomize_friction { rng.random_range(self.friction_range[0]..=self.friction_range[1]) } else { 1.0 };
+        let added_mass = if self.randomize_base_mass { rng.random_range(self.added_mass_range[0]..=self.added_mass_range[1]) } else { 0.0 };
+        (friction, added_mass)
     }
 }
 

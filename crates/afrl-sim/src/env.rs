@@ -3,12 +3,13 @@
 
 use crate::config::{ConfigError, CurriculumMode, EnvConfig};
 use crate::ground::Ground;
-use crate::mj;
+use crate::mj::{self, RobotModel};
 use crate::model::{g1_mjcf_with_ground, ModelOptions};
 use crate::rewards::{RewardTerm, ALL_TERMS, NUM_TERMS};
 use crate::robot::{BaseState, EpisodeRecord, Layout, Robot, Task, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
 use mujoco_rs::prelude::MjModel;
 use rand::Rng;
+use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 #[derive(Debug, thiserror::Error)]
@@ -99,6 +100,7 @@ pub struct VecEnv {
     common_step: u64,
     fault_resets: u64,
     pool: rayon::ThreadPool,
+    shared: SharedModels,
 }
 
 /// The ground a configuration asks for (plane, or a generated terrain).
@@ -165,16 +167,38 @@ impl VecEnv {
             multiplied[t.index()] = true;
         }
         let task = Task { scales: cfg.rewards.scales.to_array(), multiplied, layout, ground, scan_points, linear_level: 0, fixed_command: None, cfg };
+        // Each robot's randomization, drawn before the robots are built so that the model of a
+        // draw is built once and shared. A bucket is a contiguous block of robots, so that a
+        // thread steps runs of robots on one model (it stays in cache).
+        let dr = &task.cfg.domain_rand;
+        let draws: Vec<(Pcg64, (f64, f64))> = share
+            .clone()
+            .map(|i| {
+                use crate::robot::{robot_stream, Stream};
+                let mut rng = robot_stream(seed, i, Stream::Robot);
+                let d = match dr.buckets {
+                    0 => dr.draw(&mut rng),
+                    k => dr.draw(&mut robot_stream(seed, i * k / total, Stream::Bucket)),
+                };
+                (rng, d)
+            })
+            .collect();
+        let mut shared = SharedModels::new(task.cfg.share_models && task.ground.terrain.is_none());
+        for (_, d) in &draws {
+            shared.get(&model, &task.cfg, &task.layout, *d);
+        }
         let robots: Vec<Robot> = {
             let ctx = task.context(false);
             pool.install(|| {
                 share
                     .clone()
                     .into_par_iter()
-                    .map(|i| {
+                    .zip(draws.into_par_iter())
+                    .map(|(i, (rng, d))| {
                         let col = i * cols / total;
                         let level = crate::robot::robot_stream(seed, i, crate::robot::Stream::InitialLevel).random_range(0..=max_init);
-                        Robot::new(i, model.clone(), &ctx, seed, level, col)
+                        let m = shared.find(d).map_or_else(|| model.clone().into(), RobotModel::Shared);
+                        Robot::new(i, m, &ctx, rng, d, level, col)
                     })
                     .collect()
             })
@@ -194,6 +218,7 @@ impl VecEnv {
             common_step: 0,
             fault_resets: 0,
             pool,
+            shared,
         };
         env.write_all_obs();
         Ok(env)
@@ -239,6 +264,10 @@ impl VecEnv {
     }
     pub fn config(&self) -> &EnvConfig {
         &self.task.cfg
+    }
+    /// Distinct MuJoCo models shared by the robots (0: every robot owns its copy).
+    pub fn num_shared_models(&self) -> usize {
+        self.shared.len()
     }
     pub fn num_threads(&self) -> usize {
         self.pool.current_num_threads()
@@ -531,8 +560,11 @@ impl VecEnv {
         }
         let pristine = build_model_on(&self.task.cfg, &self.task.ground).map_err(|e| e.to_string())?;
         for (r, s) in self.robots.iter_mut().zip(&snap.robots) {
-            r.restore(s, &self.task.cfg, &self.task.layout, &self.task.ground, &pristine)?;
+            let d = (s.state.friction, s.state.added_mass);
+            let m = self.shared.get(&pristine, &self.task.cfg, &self.task.layout, d);
+            r.restore(s, &self.task.cfg, &self.task.layout, &self.task.ground, &pristine, m)?;
         }
+        self.shared.retain_used();
         self.common_step = snap.common_step;
         self.fault_resets = snap.fault_resets;
         self.task.linear_level = snap.linear_level;
@@ -566,6 +598,7 @@ fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
     let mut then: EnvConfig =
         serde_json::from_str(stored).map_err(|e| format!("env snapshot was taken with a different env config (it does not read as one today: {e})"))?;
     then.threads = now.threads;
+    then.share_models = now.share_models;
     let (a, b) = (serde_json::to_value(&then).expect("config serializes"), serde_json::to_value(now).expect("config serializes"));
     let mut diffs = Vec::new();
     json_diff("", &a, &b, &mut diffs);
@@ -608,5 +641,44 @@ mod snapshot_config_tests {
         then.sim.ground_friction = 0.5;
         let err = config_matches(&serde_json::to_string(&then).unwrap(), &EnvConfig::default()).unwrap_err();
         assert!(err.contains("env.sim.ground_friction = 0.5 in the snapshot, 1.0 now"), "{err}");
+    }
+}
+
+/// The models that robots share, one per distinct randomization (`EnvConfig::share_models`).
+struct SharedModels {
+    enabled: bool,
+    models: std::collections::HashMap<(u64, u64), std::sync::Arc<MjModel>>,
+}
+
+impl SharedModels {
+    fn new(enabled: bool) -> Self {
+        Self { enabled, models: Default::default() }
+    }
+
+    fn key(d: (f64, f64)) -> (u64, u64) {
+        (d.0.to_bits(), d.1.to_bits())
+    }
+
+    /// The shared model of a draw, built on first use; None when models are not shared.
+    fn get(&mut self, base: &MjModel, cfg: &EnvConfig, layout: &Layout, d: (f64, f64)) -> Option<std::sync::Arc<MjModel>> {
+        if !self.enabled {
+            return None;
+        }
+        let m = self.models.entry(Self::key(d)).or_insert_with(|| std::sync::Arc::new(crate::robot::randomized_model(base, cfg, layout, d)));
+        Some(m.clone())
+    }
+
+    fn find(&self, d: (f64, f64)) -> Option<std::sync::Arc<MjModel>> {
+        self.models.get(&Self::key(d)).cloned()
+    }
+
+    /// Forgets models no robot uses any more (after a restore swapped them out).
+    fn retain_used(&mut self) {
+        self.models.retain(|_, m| std::sync::Arc::strong_count(m) > 1);
+    }
+
+    /// How many distinct models the robots share.
+    fn len(&self) -> usize {
+        self.models.len()
     }
 }

@@ -1,14 +1,61 @@
 //! Thin, plain-array access to one MuJoCo simulation (model + data) through mujoco-rs.
 //!
-//! Each robot owns its model copy so that friction and mass can differ per robot (MuJoCo's own
-//! way of batching different models, as `mjb_setModels` does); the copies share nothing mutable,
-//! so robots step in parallel without locks.
+//! A robot owns its model copy so that friction, mass and its terrain window can differ per
+//! robot (MuJoCo's own way of batching different models, as `mjb_setModels` does), or shares a
+//! read-only model with the robots of its randomization bucket on the plane; nothing mutable is
+//! shared, so robots step in parallel without locks.
 
 use mujoco_rs::mujoco_c as ffi;
 use mujoco_rs::prelude::{MjData, MjModel};
 use std::ffi::CString;
 
-pub type Data = MjData<Box<MjModel>>;
+pub type Data = MjData<RobotModel>;
+
+/// A robot's MuJoCo model: its own copy, or one it shares with the robots whose randomized
+/// parameters are the same (`domain_rand.buckets`). Sharing is only possible on the plane: a
+/// terrain robot's model holds its own heightfield window. Bare stepping of data that share one
+/// model is about 1.2x faster than of per-robot copies (docs/results/benchmarks.md).
+pub enum RobotModel {
+    Own(Box<MjModel>),
+    Shared(std::sync::Arc<MjModel>),
+}
+
+impl RobotModel {
+    pub fn is_shared(&self) -> bool {
+        matches!(self, Self::Shared(_))
+    }
+}
+
+impl From<MjModel> for RobotModel {
+    fn from(m: MjModel) -> Self {
+        Self::Own(Box::new(m))
+    }
+}
+
+impl std::ops::Deref for RobotModel {
+    type Target = MjModel;
+    fn deref(&self) -> &MjModel {
+        match self {
+            Self::Own(m) => m,
+            Self::Shared(m) => m,
+        }
+    }
+}
+
+impl std::ops::DerefMut for RobotModel {
+    /// A shared model is written only while one robot holds it (e.g. at construction).
+    fn deref_mut(&mut self) -> &mut MjModel {
+        match self {
+            Self::Own(m) => m,
+            Self::Shared(m) => std::sync::Arc::get_mut(m).expect("a robot wrote the MuJoCo model it shares with other robots"),
+        }
+    }
+}
+
+// SAFETY: both variants own a heap model that stays in place while the value lives, and
+// deref/deref_mut return that same model.
+unsafe impl mujoco_rs::wrappers::mj_model::traits::ModelType for RobotModel {}
+unsafe impl mujoco_rs::wrappers::mj_model::traits::ModelTypeMut for RobotModel {}
 
 /// MuJoCo object type codes (mjtObj).
 pub const OBJ_BODY: i32 = 1;

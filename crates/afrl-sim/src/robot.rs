@@ -4,7 +4,7 @@
 use crate::config::{CurriculumMode, EnvConfig, TerminationRule};
 use crate::ground::{Ground, Window, WindowBody};
 use crate::math::{self, Quat};
-use crate::mj::{self, Data};
+use crate::mj::{self, Data, RobotModel};
 use crate::model::{DEFAULT_POSE, NUM_DOF};
 use crate::obs::{self, ANG_VEL_SCALE, COMMAND_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE};
 use crate::rewards::{self, AirTime, RewardInputs, NUM_TERMS};
@@ -30,6 +30,8 @@ pub(crate) enum Stream {
     Robot,
     /// Its terrain row at construction (a stream of its own, so the row does not shift the rest).
     InitialLevel,
+    /// The randomization of a bucket of robots (`domain_rand.buckets`), by bucket index.
+    Bucket,
 }
 
 /// One PCG stream per robot and purpose, from the env seed and the robot's global index: what
@@ -38,6 +40,7 @@ pub(crate) fn robot_stream(seed: u64, index: usize, stream: Stream) -> Pcg64 {
     let key: u128 = match stream {
         Stream::Robot => 0xcafe_f00d_d15e_a5e5,
         Stream::InitialLevel => 0x1e7e_1000_5eed_0001,
+        Stream::Bucket => 0xb0c4_e7ed_4a2d_0001,
     };
     Pcg64::new(key ^ ((seed as u128) << 64), index as u128)
 }
@@ -155,6 +158,17 @@ pub struct StepOutcome {
     pub fault: bool,
 }
 
+/// A copy of `base` with one draw's randomization applied, to be shared by every robot with
+/// that draw. Built as a robot's own model is (`apply_randomization` on fresh data), so sharing
+/// it changes no number.
+pub fn randomized_model(base: &MjModel, cfg: &EnvConfig, layout: &Layout, draw: (f64, f64)) -> MjModel {
+    let nominal_pelvis_mass = mj::ModelView(base).body_mass()[layout.pelvis];
+    let mut data = Data::new(base.clone().into());
+    apply_randomization(&mut data, layout, cfg.contact_friction(draw.0), nominal_pelvis_mass + draw.1);
+    let RobotModel::Own(m) = data.swap_model(base.clone().into()) else { unreachable!("built as an own model") };
+    *m
+}
+
 /// Contact friction of every robot geom (robot geoms have contact priority, so this is the
 /// friction of their contacts) and the pelvis mass, in the robot's own model.
 fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_mass: f64) {
@@ -259,15 +273,18 @@ pub struct Robot {
 }
 
 impl Robot {
-    pub fn new(index: usize, model: MjModel, ctx: &StepContext, seed: u64, level: usize, col: usize) -> Self {
+    /// `rng` is the robot's stream, after `draw` (its friction and added mass) was taken from it
+    /// or from its bucket's stream. An own model is randomized here; a shared one comes
+    /// randomized (`randomized_model`).
+    pub fn new(index: usize, model: RobotModel, ctx: &StepContext, rng: Pcg64, draw: (f64, f64), level: usize, col: usize) -> Self {
         let (cfg, layout) = (&ctx.cfg, &ctx.layout);
-        let mut rng = robot_stream(seed, index, Stream::Robot);
-        let dr = &cfg.domain_rand;
-        let friction = if dr.randomize_friction { rng.random_range(dr.friction_range[0]..=dr.friction_range[1]) } else { 1.0 };
-        let added_mass = if dr.randomize_base_mass { rng.random_range(dr.added_mass_range[0]..=dr.added_mass_range[1]) } else { 0.0 };
+        let (friction, added_mass) = draw;
+        let shared = model.is_shared();
         let nominal_pelvis_mass = mj::ModelView(&model).body_mass()[layout.pelvis];
-        let mut data = Data::new(Box::new(model));
-        apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
+        let mut data = Data::new(model);
+        if !shared {
+            apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
+        }
         let state = RobotState {
             rng,
             command: [0.0; 4],
@@ -315,14 +332,23 @@ impl Robot {
     /// `pristine` is the compiled model the robot was built from: the robot's model is rebuilt
     /// from it in the same order as at construction (randomization, then mj_setConst, then the
     /// terrain window), because mj_setConst's result depends on the model's state when it runs.
-    pub fn restore(&mut self, s: &RobotSnapshot, cfg: &EnvConfig, layout: &Layout, ground: &Ground, pristine: &MjModel) -> Result<(), String> {
+    /// `shared`: the shared model of the snapshot's randomization, when the env shares models.
+    pub fn restore(&mut self, s: &RobotSnapshot, cfg: &EnvConfig, layout: &Layout, ground: &Ground, pristine: &MjModel, shared: Option<std::sync::Arc<MjModel>>) -> Result<(), String> {
         if s.mujoco_state.len() != self.data.model().state_size(INTEGRATION_STATE) {
             return Err(format!("robot {}: snapshot sizes do not match this model", self.index));
         }
-        let nominal_pelvis_mass = mj::ModelView(pristine).body_mass()[layout.pelvis];
-        self.data.swap_model(Box::new(pristine.clone()));
-        mj::reset(&mut self.data);
-        apply_randomization(&mut self.data, layout, cfg.contact_friction(s.state.friction), nominal_pelvis_mass + s.state.added_mass);
+        match shared {
+            Some(m) => {
+                self.data.swap_model(RobotModel::Shared(m));
+                mj::reset(&mut self.data);
+            }
+            None => {
+                let nominal_pelvis_mass = mj::ModelView(pristine).body_mass()[layout.pelvis];
+                self.data.swap_model(pristine.clone().into());
+                mj::reset(&mut self.data);
+                apply_randomization(&mut self.data, layout, cfg.contact_friction(s.state.friction), nominal_pelvis_mass + s.state.added_mass);
+            }
+        }
         if let Some(g) = &layout.terrain_window {
             ground.write_window(&mut self.data, g, s.state.window);
         }

@@ -395,3 +395,81 @@ fn friction_combines_with_the_ground_like_physx_by_default() {
     let env = VecEnv::new(cfg, 8, 2).unwrap();
     assert!((0..8).all(|i| env.contact_friction(i) == env.friction(i)));
 }
+
+/// Full randomization drawn per bucket of robots.
+fn bucketed(n: usize, share: bool) -> EnvConfig {
+    let mut cfg = EnvConfig::default();
+    cfg.domain_rand.buckets = n;
+    cfg.domain_rand.push_interval_s = 0.2;
+    cfg.share_models = share;
+    cfg.threads = 2;
+    cfg
+}
+
+#[test]
+fn a_bucket_is_a_block_of_robots_with_one_draw_and_one_shared_model() {
+    let env = VecEnv::new(bucketed(4, true), 64, 5).unwrap();
+    let key = |i: usize| (env.contact_friction(i).to_bits(), env.added_mass(i).to_bits());
+    let model = |i: usize| env.robot_data(i).model() as *const _;
+    for i in 0..64 {
+        let b = i / 16;
+        assert_eq!(key(i), key(16 * b), "robot {i} has its bucket's draw");
+        assert_eq!(model(i), model(16 * b), "robot {i} steps its bucket's model");
+        if b > 0 {
+            assert_ne!(key(i), key(0), "buckets draw apart");
+            assert_ne!(model(i), model(0));
+        }
+    }
+    assert_eq!(env.num_shared_models(), 4);
+    let dr = &env.config().domain_rand;
+    for i in 0..64 {
+        let m = env.added_mass(i);
+        assert!(m >= dr.added_mass_range[0] && m <= dr.added_mass_range[1]);
+    }
+    // A robot's bucket follows from its index in the population, however it is split.
+    let part = VecEnv::new_share(bucketed(4, true), 64, 24..40, 5).unwrap();
+    for j in 0..16 {
+        assert_eq!((part.contact_friction(j).to_bits(), part.added_mass(j).to_bits()), key(24 + j), "robot {}", 24 + j);
+    }
+    assert_eq!(part.num_shared_models(), 2);
+    assert_eq!(VecEnv::new(bucketed(4, false), 64, 5).unwrap().num_shared_models(), 0);
+    // Per-robot draws on the plane share nothing but equal draws (the nominal robot's).
+    assert_eq!(VecEnv::new(bucketed(0, true), 8, 5).unwrap().num_shared_models(), 8);
+    assert_eq!(VecEnv::new(quiet(), 8, 5).unwrap().num_shared_models(), 1);
+}
+
+#[test]
+fn shared_models_change_no_number_and_snapshots_cross_between_the_two() {
+    let a: Vec<f32> = (0..16 * 12).map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.07).collect();
+    let run = |share: bool, steps: usize| {
+        let mut env = VecEnv::new(bucketed(3, share), 16, 11).unwrap();
+        let mut path = vec![];
+        for _ in 0..steps {
+            env.step(&a).unwrap();
+            path.push((env.obs().to_vec(), env.rewards().to_vec(), env.dones().to_vec()));
+        }
+        (env, path)
+    };
+    let (mut own, own_path) = run(false, 60);
+    let (shared, shared_path) = run(true, 60);
+    assert_eq!(shared.num_shared_models(), 3);
+    assert_eq!(own_path, shared_path, "the same physics with shared and own models");
+    // A snapshot of the shared env continues bit for bit in an env of own models, and back.
+    let snap = shared.save_state();
+    let mut own_next = vec![];
+    for _ in 0..30 {
+        own.step(&a).unwrap();
+        own_next.push((own.obs().to_vec(), own.rewards().to_vec()));
+    }
+    let mut other = VecEnv::new(bucketed(3, false), 16, 99).unwrap();
+    other.load_state(&snap).unwrap();
+    let mut back = VecEnv::new(bucketed(3, true), 16, 98).unwrap();
+    back.load_state(&other.save_state()).unwrap();
+    for (k, want) in own_next.iter().enumerate() {
+        other.step(&a).unwrap();
+        back.step(&a).unwrap();
+        assert_eq!(&(other.obs().to_vec(), other.rewards().to_vec()), want, "own, step {k}");
+        assert_eq!(&(back.obs().to_vec(), back.rewards().to_vec()), want, "shared, step {k}");
+    }
+    assert_eq!(back.num_shared_models(), 3, "the other seed's unused models are dropped");
+}

@@ -4,7 +4,7 @@ use afrl_sim::model::*;
 
 fn g1(timestep: f64) -> mj::Data {
     let m = mj::compile(&g1_mjcf(&ModelOptions { timestep, ..Default::default() })).unwrap();
-    mj::Data::new(Box::new(m))
+    mj::Data::new(m.into())
 }
 
 fn joint_addr(d: &mj::Data) -> (Vec<usize>, Vec<usize>) {

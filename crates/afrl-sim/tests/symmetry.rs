@@ -35,7 +35,7 @@ fn every_map_is_an_involution() {
 /// Joint axes in the world at the default pose.
 fn joint_axes() -> Vec<[f64; 3]> {
     let m = mujoco_rs::prelude::MjModel::from_xml_string(&model::g1_mjcf(&ModelOptions::default())).unwrap();
-    let mut d = mujoco_rs::prelude::MjData::new(Box::new(m));
+    let mut d = mj::Data::new(m.into());
     let ids: Vec<usize> = JOINT_NAMES.iter().map(|n| mj::name2id(d.model(), mj::OBJ_JOINT, n).unwrap()).collect();
     for (i, &j) in ids.iter().enumerate() {
         let adr = d.model().jnt_qposadr()[j] as usize;
