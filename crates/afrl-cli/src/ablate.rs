@@ -38,6 +38,10 @@ pub struct AblateArgs {
     /// Where ablation.json, ablation.md and the figures go (default: the run directory).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Only these of the file's seeds, e.g. `--seeds 1 --report-only` to report the seeds
+    /// finished so far while the others still train.
+    #[arg(long, value_delimiter = ',')]
+    seeds: Vec<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -195,7 +199,13 @@ pub fn run(a: AblateArgs) -> Result<()> {
         bail!("--run-name `{}` must be a plain directory name", a.run_name);
     }
     let root = PathBuf::from("runs").join(&a.run_name);
-    let (file, plans) = load(&a.config, &a.sets, &root)?;
+    let (mut file, plans) = load(&a.config, &a.sets, &root)?;
+    if !a.seeds.is_empty() {
+        if let Some(s) = a.seeds.iter().find(|s| !file.seeds.contains(s)) {
+            bail!("--seeds: seed {s} is not one of {}'s seeds {:?}", a.config.display(), file.seeds);
+        }
+        file.seeds.retain(|s| a.seeds.contains(s));
+    }
     let budget = plans[0].transitions;
     for p in &plans {
         let shared = p.shares.map_or(String::new(), |(u, k)| format!(", first {k} phase(s) shared with {}", plans[u].name));
@@ -468,7 +478,7 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
         a.run_name,
         a.config.display(),
         a.run_name,
-        a.sets.iter().map(|s| format!(" --set {s}")).collect::<String>(),
+        a.sets.iter().map(|s| format!(" --set {s}")).chain((!a.seeds.is_empty()).then(|| format!(" --seeds {}", a.seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(",")))).collect::<String>(),
         budget as f64 / 1e6,
         file.seeds,
         file.eval.robots,

@@ -53,6 +53,9 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     let (code, out, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny"]);
     assert_eq!(code, 0, "{out}\n{err}");
     let root = d.join("runs/tiny");
+    // Seed-major: every variant's seed 1 trains before any seed 2.
+    let at = |what: &str| err.find(what).unwrap_or_else(|| panic!("no `{what}` in {err}"));
+    assert!(at("training two-phase-b seed 1") < at("training fixed seed 2"), "{err}");
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("ablation.json")).unwrap()).unwrap();
     assert_eq!(j["budget_transitions"], 2 * 8 * 8);
     assert!(err.contains("two-phase-b seed 1: phase first shared with two-phase"), "{err}");
@@ -94,6 +97,17 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     assert_eq!(code, 0, "{out}\n{err}");
     let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("runs/tiny-jobs/ablation.json")).unwrap()).unwrap();
     assert!(j2["variants"]["strict"]["seeds"].as_array().unwrap().iter().all(|s| s["finished"] == true));
+    // A subset of the seeds, reported apart; a seed the file does not have is an error.
+    let (code, out, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny", "--report-only", "--seeds", "2", "--out", "seed2"]);
+    assert_eq!(code, 0, "{out}
+{err}");
+    let j3: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("seed2/ablation.json")).unwrap()).unwrap();
+    let seeds = j3["variants"]["fixed"]["seeds"].as_array().unwrap();
+    assert_eq!((seeds.len(), &seeds[0]["seed"]), (1, &serde_json::json!(2)), "{j3}");
+    assert!(std::fs::read_to_string(d.join("seed2/ablation.md")).unwrap().contains("--seeds 2"));
+    let (code, _, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny", "--report-only", "--seeds", "3"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("seed 3 is not one of"), "{err}");
     // Budgets must match.
     std::fs::write(d.join("unequal.toml"), STUDY.replacen("config = \"strict.toml\"\niterations = 2", "config = \"strict.toml\"\niterations = 3", 1)).unwrap();
     let (code, _, err) = afrl_in(&d, &["ablate", "--config", "unequal.toml", "--check"]);
