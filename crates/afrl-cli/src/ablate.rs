@@ -57,6 +57,10 @@ struct AblationFile {
     /// Variant the others' convergence speed is divided by (default: the first).
     #[serde(default)]
     reference: Option<String>,
+    /// More logged scalars drawn like Figure 9 against iterations (e.g. the stairs column's
+    /// terrain row), each into `curve-NAME.png`.
+    #[serde(default)]
+    curves: Vec<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -227,6 +231,12 @@ pub fn run(a: AblateArgs) -> Result<()> {
     std::fs::create_dir_all(&out)?;
     report(&file, &plans, &results, &out, budget, &a)?;
     Ok(())
+}
+
+/// `curve-Episode-terrain_level-stairs.png` for `Episode/terrain_level/stairs`.
+pub fn curve_file(scalar: &str) -> String {
+    let name: String = scalar.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '-' }).collect();
+    format!("curve-{name}.png")
 }
 
 fn seed_dir(root: &Path, variant: &str, seed: u64) -> PathBuf {
@@ -429,13 +439,34 @@ fn time_to_level(s: &SeedResult, level: &Level) -> Option<(f64, f64)> {
 }
 
 /// Mean and min-max over seeds of a scalar, on a common grid of `x` (iteration or wall time).
-fn band(seeds: &[SeedResult], scalar: &str, by_wall: bool, label: &str) -> Option<afrl_plot::Band> {
+/// How a seed's logged values are smoothed before the band is drawn.
+#[derive(Clone, Copy)]
+enum Smooth {
+    /// Moving mean over this many logged values (the level's own window for the level's scalar,
+    /// so the curve crosses the threshold where the table says).
+    Values(usize),
+    /// Mean of the values logged in the last this many iterations: dense scalars are averaged,
+    /// a sparse one (an evaluation every 50 iterations) is drawn as it is.
+    Iterations(f64),
+}
+
+/// Mean and min-max band over seeds of a scalar, each seed's values smoothed first.
+fn band(seeds: &[SeedResult], scalar: &str, smooth: Smooth, by_wall: bool, label: &str) -> Option<afrl_plot::Band> {
     let curves: Vec<Vec<(f64, f64)>> = seeds
         .iter()
         .map(|s| {
-            let pts: Vec<(f64, f64)> = s.rows.iter().filter_map(|(i, t, r)| Some((if by_wall { *t / 60.0 } else { *i }, r.get(scalar)?.as_f64()?))).collect();
-            let sm = moving_mean(&pts.iter().map(|p| p.1).collect::<Vec<_>>(), 25);
-            pts.iter().zip(sm).map(|(p, v)| (p.0, v)).collect()
+            let pts: Vec<(f64, f64, f64)> = s.rows.iter().filter_map(|(i, t, r)| Some((*i, if by_wall { *t / 60.0 } else { *i }, r.get(scalar)?.as_f64()?))).collect();
+            let values: Vec<f64> = pts.iter().map(|p| p.2).collect();
+            let sm = match smooth {
+                Smooth::Values(w) => moving_mean(&values, w),
+                Smooth::Iterations(span) => (0..pts.len())
+                    .map(|k| {
+                        let from = pts[..=k].partition_point(|p| p.0 <= pts[k].0 - span);
+                        values[from..=k].iter().sum::<f64>() / (k + 1 - from) as f64
+                    })
+                    .collect(),
+            };
+            pts.iter().zip(sm).map(|(p, v)| (p.1, v)).collect()
         })
         .filter(|c: &Vec<(f64, f64)>| !c.is_empty())
         .collect();
@@ -539,7 +570,7 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
     }
     md.push_str("\nA ratio is given only when every seed of the variant reached the level (and the reference's did); with few seeds it is an indication, not a measurement of a speed-up.\n");
     for (by_wall, file_name, xl) in [(false, "figure9-iterations.png", "iteration"), (true, "figure9-wall-time.png", "wall time (min)")] {
-        let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], "Train/mean_reward", by_wall, &p.name)).collect();
+        let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], "Train/mean_reward", Smooth::Iterations(25.0), by_wall, &p.name)).collect();
         if bands.is_empty() {
             md.push_str(&format!("\n({file_name}: no episode has ended in any run yet, so there is no return to plot.)\n"));
         } else {
@@ -547,7 +578,21 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
             md.push_str(&format!("\n![{file_name}]({file_name})\n"));
         }
     }
-    let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], &file.level.scalar, true, &p.name)).collect();
+    for scalar in &file.curves {
+        let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], scalar, Smooth::Iterations(25.0), false, &p.name)).collect();
+        let file_name = curve_file(scalar);
+        if bands.is_empty() {
+            md.push_str(&format!("
+({file_name}: no run has logged `{scalar}`.)
+"));
+        } else {
+            afrl_plot::band_chart(&out.join(&file_name), &afrl_plot::Chart::new(&format!("{scalar} (25-it. mean; band: min-max over seeds)"), "iteration", scalar), &bands)?;
+            md.push_str(&format!("
+![{file_name}]({file_name})
+"));
+        }
+    }
+    let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], &file.level.scalar, Smooth::Values(file.level.window), true, &p.name)).collect();
     if !bands.is_empty() {
         let title = format!("{} against wall time (level {})", file.level.scalar, file.level.threshold);
         afrl_plot::band_chart(&out.join("convergence.png"), &afrl_plot::Chart::new(&title, "wall time (min)", &file.level.scalar), &bands)?;

@@ -289,12 +289,13 @@ pub fn run(a: ReportArgs) -> Result<()> {
         writeln!(md, "\n## Ablation\n")?;
         match std::fs::read_to_string(ab.dir.join("ablation.md")) {
             Ok(text) => {
-                for png in ["figure9-iterations.png", "figure9-wall-time.png", "convergence.png"] {
-                    if ab.dir.join(png).is_file() {
-                        std::fs::copy(ab.dir.join(png), out_dir.join(format!("ablation-{png}")))?;
+                for e in std::fs::read_dir(&ab.dir)?.flatten() {
+                    let png = e.file_name().to_string_lossy().to_string();
+                    if png.ends_with(".png") && ["figure9", "convergence", "curve-"].iter().any(|p| png.starts_with(p)) {
+                        std::fs::copy(e.path(), out_dir.join(format!("ablation-{png}")))?;
                     }
                 }
-                let text = text.replace("](figure9", "](ablation-figure9").replace("](convergence", "](ablation-convergence");
+                let text = text.replace("](figure9", "](ablation-figure9").replace("](convergence", "](ablation-convergence").replace("](curve-", "](ablation-curve-");
                 // Its own title becomes a sub-heading here.
                 md.push_str(&text.replacen("# ", "### ", 1));
             }

@@ -16,6 +16,7 @@ fn study_dir() -> PathBuf {
 const STUDY: &str = r#"
 seeds = [1, 2]
 sets = ["train.num_robots=8", "ppo.num_steps_per_env=8", "ppo.num_mini_batches=2", "train.save_interval=1"]
+curves = ["Episode/terrain_level"]
 [[variant]]
 name = "fixed"
 config = "fixed.toml"
@@ -84,6 +85,7 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     // Two 8-step iterations end no episode, so there is no return curve yet; the level's is drawn.
     assert!(root.join("convergence.png").metadata().unwrap().len() > 1000);
     assert!(md.contains("no episode has ended"), "{md}");
+    assert!(md.contains("curve-Episode-terrain_level.png") && root.join("curve-Episode-terrain_level.png").is_file() || md.contains("no run has logged `Episode/terrain_level`"), "{md}");
     // Run again: nothing is trained or evaluated again, the report is the same.
     let before = std::fs::read_to_string(root.join("fixed/seed1/eval.json")).unwrap();
     let (code, out, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny"]);
