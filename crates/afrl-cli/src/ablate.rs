@@ -163,7 +163,7 @@ fn load(path: &Path, user_sets: &[String], root: &Path) -> Result<(AblationFile,
                 // One phase: a generated pipeline file in the run directory, so the run
                 // resumes exactly like a pipeline.
                 let config = std::fs::canonicalize(base.join(c)).with_context(|| format!("variant `{}`: config {}", v.name, base.join(c).display()))?;
-                let p = PipelineFile { phase: vec![PhaseSpec { name: "train".into(), config, iterations: it, init_from: None }] };
+                let p = PipelineFile { phase: vec![PhaseSpec { name: "train".into(), config, iterations: it, init_from: None, carry: Default::default() }] };
                 let file = root.join(format!("{}.pipeline.toml", v.name));
                 (p, file)
             }

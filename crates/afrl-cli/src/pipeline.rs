@@ -3,7 +3,7 @@
 //! interrupted one from its latest checkpoint and starts the rest from the previous phase.
 
 use crate::train::{self, TrainArgs};
-use afrl_method::phases::{next_action, phase_state, PhaseAction, PhaseState, PipelineFile};
+use afrl_method::phases::{next_action, phase_state, Carry, PhaseAction, PhaseState, PipelineFile};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -71,8 +71,10 @@ pub fn run(a: PipelineArgs) -> Result<()> {
                 TrainArgs { resume: Some(checkpoint), quiet: a.quiet, ..Default::default() }
             }
             PhaseAction::Start { init_from } => {
-                eprintln!("phase {}: starting{}", spec.name, init_from.as_ref().map_or(String::new(), |i| format!(" from {}", i.display())));
-                TrainArgs { config: Some(spec.config.clone()), sets, run_name: Some(spec.name.clone()), init_from, quiet: a.quiet, ..Default::default() }
+                let state = spec.carry == Carry::State;
+                eprintln!("phase {}: starting{}", spec.name, init_from.as_ref().map_or(String::new(), |i| format!(" from {}{}", if state { "the whole state of " } else { "" }, i.display())));
+                let (init_from, continue_from) = if state { (None, init_from) } else { (init_from, None) };
+                TrainArgs { config: Some(spec.config.clone()), sets, run_name: Some(spec.name.clone()), init_from, continue_from, quiet: a.quiet, ..Default::default() }
             }
         };
         train::run(args).with_context(|| format!("phase {}", spec.name))?;

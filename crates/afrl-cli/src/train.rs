@@ -29,6 +29,12 @@ pub struct TrainArgs {
     /// sees the height scan).
     #[arg(long)]
     pub init_from: Option<PathBuf>,
+    /// Start a new run from this checkpoint's whole state (weights, optimizer, robots,
+    /// curriculum; the new config's env must match the checkpoint's), counted from iteration 0
+    /// under the new config: e.g. the fuzzy controllers switched on mid-training, in a run
+    /// directory of its own (a pipeline phase with `carry = "state"`).
+    #[arg(long, conflicts_with_all = ["resume", "init_from"])]
+    pub continue_from: Option<PathBuf>,
     /// No progress bar (one line per iteration instead).
     #[arg(long)]
     pub quiet: bool,
@@ -182,6 +188,15 @@ pub fn run(a: TrainArgs) -> Result<()> {
             }
             truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
         }
+    } else if let Some(src) = &a.continue_from {
+        let src_run = RunDir { root: run_dir_of_checkpoint(src).context("--continue-from")? };
+        resume(&mut learner, &mut task, src, &src_run, comm).with_context(|| format!("continuing from {}", src.display()))?;
+        if lead {
+            eprintln!("continuing the whole state of {} (its iteration {}) as iteration 0 of {}", src.display(), learner.iteration, run.root.display());
+        }
+        // The phase counts its own iterations (schedules, evaluations, checkpoints, the
+        // supervisor's start) from here.
+        learner.iteration = 0;
     } else {
         if let (Some(init), true) = (&a.init_from, lead) {
             let r = learner.load_weights(init).with_context(|| format!("initializing from {}", init.display()))?;

@@ -483,3 +483,45 @@ fn checkpoints_of_an_earlier_version_resume_exactly() {
         assert_eq!(logged_then, then[1], "{name}: iteration 2 after the resume equals the original run's");
     }
 }
+
+#[test]
+fn a_state_phase_goes_on_with_the_robots_and_optimizer_of_the_phase_before() {
+    // Episodes of 15 policy steps; phase 1 ends after 8 of them.
+    let run = |carry: &str| {
+        let dir = runs_dir(&format!("pipe-carry-{carry}"));
+        std::fs::create_dir_all(dir.join("cfg")).unwrap();
+        std::fs::write(dir.join("cfg/p1.toml"), "[env]\nepisode_length_s = 0.3\n").unwrap();
+        std::fs::write(dir.join("cfg/p2.toml"), "[env]\nepisode_length_s = 0.3\n[method.supervisor]\nenabled = true\n").unwrap();
+        let p = dir.join("pipe.toml");
+        std::fs::write(&p, format!("[[phase]]\nname = \"phase1\"\nconfig = \"cfg/p1.toml\"\niterations = 1\n\n[[phase]]\nname = \"phase2\"\nconfig = \"cfg/p2.toml\"\niterations = 2\ncarry = \"{carry}\"\n")).unwrap();
+        let args = pipeline_args(&p, &dir);
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = afrl(&refs);
+        assert_eq!(code, 0, "{err}");
+        (dir, refs.iter().map(|s| s.to_string()).collect::<Vec<_>>(), err)
+    };
+    let (state, args, err) = run("state");
+    assert!(err.contains("starting from the whole state of") && err.contains("continuing the whole state of"), "{err}");
+    let rows = numbers(&state.join("af/phase2"));
+    assert_eq!(rows.iter().map(|r| r["iteration"].as_u64().unwrap()).collect::<Vec<_>>(), [1, 2], "the phase counts from 0");
+    assert!(rows[0].contains_key("Method/penalty_multiplier"), "the supervisor switched on");
+    // The robots went on: episodes begun in phase 1 end in phase 2's first iteration (steps
+    // 9-16). Started from the weights alone, every robot begins anew and none is done by step 8.
+    let len = rows[0]["Train/mean_episode_length"].as_f64().unwrap();
+    assert!(len > 8.0, "{len}");
+    let (weights, _, err) = run("weights");
+    assert!(!err.contains("whole state"), "{err}");
+    assert!(!numbers(&weights.join("af/phase2"))[0].contains_key("Train/mean_episode_length"));
+    // Run again: done.
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = afrl(&refs);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("phase phase2: done"), "{err}");
+    // A first phase has nothing to carry unless it names a checkpoint.
+    std::fs::write(state.join("bad.toml"), "[[phase]]\nname = \"p\"\nconfig = \"cfg/p1.toml\"\niterations = 1\ncarry = \"state\"\n").unwrap();
+    let (code, _, err) = afrl(&["pipeline", "--pipeline", state.join("bad.toml").to_str().unwrap(), "--run-name", "x", "--check"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("needs a checkpoint to start from"), "{err}");
+    let _ = std::fs::remove_dir_all(&state);
+    let _ = std::fs::remove_dir_all(&weights);
+}

@@ -27,6 +27,19 @@ pub struct PhaseSpec {
     /// set; the first starts fresh unless it is set.
     #[serde(default)]
     pub init_from: Option<PathBuf>,
+    /// What the phase takes from the checkpoint it starts from: its weights (fresh optimizer,
+    /// robots and curriculum; the paper's phase 2), or its whole state (the run goes on under
+    /// this phase's config, e.g. with the fuzzy controllers switched on).
+    #[serde(default)]
+    pub carry: Carry,
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Carry {
+    #[default]
+    Weights,
+    State,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -55,6 +68,9 @@ impl PipelineFile {
             ph.config = base.join(&ph.config);
             if !ph.config.is_file() {
                 return Err(bad(format!("phase `{}`: config {} does not exist", ph.name, ph.config.display())));
+            }
+            if ph.carry == Carry::State && ph.init_from.is_none() && names.len() == 1 {
+                return Err(bad(format!("phase `{}`: carry = \"state\" needs a checkpoint to start from (a previous phase, or init_from)", ph.name)));
             }
             if let Some(i) = ph.init_from.as_mut() {
                 *i = base.join(&*i);
@@ -133,7 +149,7 @@ mod tests {
     use super::*;
 
     fn spec(it: u64) -> PhaseSpec {
-        PhaseSpec { name: "p".into(), config: "c.toml".into(), iterations: it, init_from: None }
+        PhaseSpec { name: "p".into(), config: "c.toml".into(), iterations: it, init_from: None, carry: Carry::Weights }
     }
 
     #[test]
