@@ -296,8 +296,14 @@ pub fn run(a: ReportArgs) -> Result<()> {
                     }
                 }
                 let text = text.replace("](figure9", "](ablation-figure9").replace("](convergence", "](ablation-convergence").replace("](curve-", "](ablation-curve-");
-                // Its own title becomes a sub-heading here.
-                md.push_str(&text.replacen("# ", "### ", 1));
+                // Its headings go two levels down, under this section's.
+                for line in text.lines() {
+                    if line.starts_with('#') {
+                        md.push_str("##");
+                    }
+                    md.push_str(line);
+                    md.push('\n');
+                }
             }
             Err(_) => writeln!(md, "No ablation results in `{}` yet (`afrl ablate` writes them).", ab.dir.display())?,
         }
