@@ -438,7 +438,6 @@ fn time_to_level(s: &SeedResult, level: &Level) -> Option<(f64, f64)> {
     pts.iter().zip(smooth).find(|(_, v)| *v >= level.threshold).map(|(p, _)| (p.0, p.1))
 }
 
-/// Mean and min-max over seeds of a scalar, on a common grid of `x` (iteration or wall time).
 /// How a seed's logged values are smoothed before the band is drawn.
 #[derive(Clone, Copy)]
 enum Smooth {
@@ -450,7 +449,8 @@ enum Smooth {
     Iterations(f64),
 }
 
-/// Mean and min-max band over seeds of a scalar, each seed's values smoothed first.
+/// Mean and min-max over seeds of a scalar, each seed's values smoothed first, on a common grid
+/// of `x` (iteration or wall time).
 fn band(seeds: &[SeedResult], scalar: &str, smooth: Smooth, by_wall: bool, label: &str) -> Option<afrl_plot::Band> {
     let curves: Vec<Vec<(f64, f64)>> = seeds
         .iter()
@@ -582,14 +582,10 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
         let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], scalar, Smooth::Iterations(25.0), false, &p.name)).collect();
         let file_name = curve_file(scalar);
         if bands.is_empty() {
-            md.push_str(&format!("
-({file_name}: no run has logged `{scalar}`.)
-"));
+            md.push_str(&format!("\n({file_name}: no run has logged `{scalar}`.)\n"));
         } else {
             afrl_plot::band_chart(&out.join(&file_name), &afrl_plot::Chart::new(&format!("{scalar} (25-it. mean; band: min-max over seeds)"), "iteration", scalar), &bands)?;
-            md.push_str(&format!("
-![{file_name}]({file_name})
-"));
+            md.push_str(&format!("\n![{file_name}]({file_name})\n"));
         }
     }
     let bands: Vec<afrl_plot::Band> = plans.iter().filter_map(|p| band(&results[&p.name], &file.level.scalar, Smooth::Values(file.level.window), true, &p.name)).collect();

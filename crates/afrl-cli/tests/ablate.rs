@@ -101,8 +101,7 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     assert!(j2["variants"]["strict"]["seeds"].as_array().unwrap().iter().all(|s| s["finished"] == true));
     // A subset of the seeds, reported apart; a seed the file does not have is an error.
     let (code, out, err) = afrl_in(&d, &["ablate", "--config", "study.toml", "--run-name", "tiny", "--report-only", "--seeds", "2", "--out", "seed2"]);
-    assert_eq!(code, 0, "{out}
-{err}");
+    assert_eq!(code, 0, "{out}\n{err}");
     let j3: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("seed2/ablation.json")).unwrap()).unwrap();
     let seeds = j3["variants"]["fixed"]["seeds"].as_array().unwrap();
     assert_eq!((seeds.len(), &seeds[0]["seed"]), (1, &serde_json::json!(2)), "{j3}");

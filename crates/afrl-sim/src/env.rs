@@ -184,20 +184,18 @@ impl VecEnv {
             })
             .collect();
         let mut shared = SharedModels::new(task.cfg.share_models && task.ground.terrain.is_none());
-        for (_, d) in &draws {
-            shared.get(&model, &task.cfg, &task.layout, *d);
-        }
+        let models: Vec<Option<std::sync::Arc<MjModel>>> = draws.iter().map(|(_, d)| shared.get(&model, &task.cfg, &task.layout, *d)).collect();
         let robots: Vec<Robot> = {
             let ctx = task.context(false);
             pool.install(|| {
                 share
                     .clone()
                     .into_par_iter()
-                    .zip(draws.into_par_iter())
-                    .map(|(i, (rng, d))| {
+                    .zip(draws.into_par_iter().zip(models))
+                    .map(|(i, ((rng, d), m))| {
                         let col = i * cols / total;
                         let level = crate::robot::robot_stream(seed, i, crate::robot::Stream::InitialLevel).random_range(0..=max_init);
-                        let m = shared.find(d).map_or_else(|| model.clone().into(), RobotModel::Shared);
+                        let m = m.map_or_else(|| model.clone().into(), RobotModel::Shared);
                         Robot::new(i, m, &ctx, rng, d, level, col)
                     })
                     .collect()
@@ -666,10 +664,6 @@ impl SharedModels {
         }
         let m = self.models.entry(Self::key(d)).or_insert_with(|| std::sync::Arc::new(crate::robot::randomized_model(base, cfg, layout, d)));
         Some(m.clone())
-    }
-
-    fn find(&self, d: (f64, f64)) -> Option<std::sync::Arc<MjModel>> {
-        self.models.get(&Self::key(d)).cloned()
     }
 
     /// Forgets models no robot uses any more (after a restore swapped them out).

@@ -280,9 +280,9 @@ impl Robot {
         let (cfg, layout) = (&ctx.cfg, &ctx.layout);
         let (friction, added_mass) = draw;
         let shared = model.is_shared();
-        let nominal_pelvis_mass = mj::ModelView(&model).body_mass()[layout.pelvis];
         let mut data = Data::new(model);
         if !shared {
+            let nominal_pelvis_mass = mj::ModelView(data.model()).body_mass()[layout.pelvis];
             apply_randomization(&mut data, layout, cfg.contact_friction(friction), nominal_pelvis_mass + added_mass);
         }
         let state = RobotState {
