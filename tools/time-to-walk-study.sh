@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# Issue 10's time-to-walk study: flat runs of the default config, one after another on an
+# otherwise idle machine, each stopped (SIGINT, checkpoint kept) once its in-training
+# evaluation meets the walking criterion, which is then confirmed with `afrl play` on 100 robots.
+#
+#   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
+#
+# VARIANT: default | symmetry | buckets16 | symmetry-buckets16. Runs go to runs/ttw-VARIANT-sSEED;
+# rerunning after a kill resumes from the last checkpoint. One JSON line per run is appended to
+# runs/time-to-walk-study.jsonl (the rows of docs/results/training-speed.json).
+#
+# The criterion: survival >= 0.95 and mean forward speed >= 0.4 m/s at command 0.5 m/s, 20 s,
+# nominal robots. In training it is evaluated every 25 iterations on 20 robots (about 4 % of the
+# run's time); the checkpoint of the first evaluation that meets it is then played with 100.
+# If those 100 miss it, the run goes on to the next evaluation that meets it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VARIANT=${1:?variant: default, symmetry, buckets16 or symmetry-buckets16}
+SEED=${2:?seed}
+MAX=${3:-1500}
+BIN=${BIN:-target/release/afrl}
+RUN=ttw-$VARIANT-s$SEED
+DIR=runs/$RUN
+case $VARIANT in
+  default) EXTRA=() ;;
+  symmetry) EXTRA=(--set ppo.symmetry=augment) ;;
+  buckets16) EXTRA=(--set env.domain_rand.buckets=16) ;;
+  symmetry-buckets16) EXTRA=(--set ppo.symmetry=augment --set env.domain_rand.buckets=16) ;;
+  *) echo "unknown variant '$VARIANT' (default, symmetry, buckets16, symmetry-buckets16)" >&2; exit 2 ;;
+esac
+SETS=(--set train.seed=$SEED --set ppo.seed=$SEED --set train.iterations=$MAX --set train.save_interval=25
+      --set train.eval.interval=25 --set train.eval.robots=20 "${EXTRA[@]}")
+# Extra settings for a smoke test of this script (e.g. TTW_SETS="--set train.num_robots=16").
+read -r -a SMOKE <<< "${TTW_SETS:-}"
+SETS+=("${SMOKE[@]}")
+
+# First evaluation at or after iteration $1 that meets the criterion, as "iteration" (or nothing).
+first_met() {
+  python3 - "$DIR/scalars.jsonl" "$1" <<'PY'
+import json, sys
+after = int(sys.argv[2])
+for line in open(sys.argv[1]):
+    try:
+        r = json.loads(line)
+    except ValueError:  # a line torn by a kill
+        continue
+    if r.get("iteration", 0) >= after and r.get("Eval/plane/survival_rate", -1) >= 0.95 and r.get("Eval/plane/mean_vx_mps", -1) >= 0.4:
+        print(r["iteration"]); break
+PY
+}
+
+after=0
+while :; do
+  latest=$(ls "$DIR"/checkpoints/model_*.safetensors 2>/dev/null | sed 's/.*model_\([0-9]*\)\.safetensors/\1/' | sort -n | tail -1 || true)
+  if [ -n "$latest" ]; then
+    "$BIN" train --resume "$DIR/checkpoints/model_$latest.safetensors" --quiet >> "$DIR.log" 2>&1 &
+  else
+    "$BIN" train --run-name "$RUN" "${SETS[@]}" --quiet >> "$DIR.log" 2>&1 &
+  fi
+  pid=$!
+  met=""
+  while kill -0 $pid 2>/dev/null; do
+    sleep 10
+    [ -f "$DIR/scalars.jsonl" ] && met=$(first_met $after)
+    if [ -n "$met" ] && [ -f "$DIR/checkpoints/model_$met.safetensors" ]; then kill -INT $pid 2>/dev/null || true; break; fi
+  done
+  wait $pid || true
+  [ -z "$met" ] && met=$(first_met $after)
+  if [ -z "$met" ]; then echo "$RUN: criterion not met in $MAX iterations" >&2; exit 1; fi
+  play=$("$BIN" play --policy "$DIR/checkpoints/model_$met.safetensors" --cmd 0.5,0,0 --seconds 20 --robots 100 --json)
+  if python3 -c 'import json,sys; p=json.loads(sys.argv[1]); sys.exit(0 if p["survival_rate"]>=0.95 and p["mean_vx_mps"]>=0.4 else 1)' "$play"; then
+    python3 - "$DIR/scalars.jsonl" "$met" "$VARIANT" "$SEED" "$RUN" "$play" >> runs/time-to-walk-study.jsonl <<'PY'
+import json, os, platform, sys
+path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
+row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
+cpus = os.cpu_count()
+print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": "symmetry" in variant,
+                  "buckets": 16 if "buckets16" in variant else 0, "default_config": variant == "default",
+                  "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
+                  "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
+                  "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
+                  "machine": f"{cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
+PY
+    tail -1 runs/time-to-walk-study.jsonl
+    exit 0
+  fi
+  echo "$RUN: iteration $met met the criterion on 20 robots but not on 100 ($play); going on" >&2
+  after=$((met + 1))
+done
