@@ -5,7 +5,8 @@
 #
 #   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
 #
-# VARIANT: default | symmetry | buckets16 | symmetry-buckets16. Runs go to runs/ttw-VARIANT-sSEED;
+# VARIANT: default | symmetry | mirror-loss | buckets16 | symmetry-buckets16 (symmetry: the
+# mirrored twins of `ppo.symmetry = "augment"`; mirror-loss: `ppo.symmetry = "mirror-loss"`). Runs go to runs/ttw-VARIANT-sSEED;
 # rerunning after a kill resumes from the last checkpoint. One JSON line per run is appended to
 # runs/time-to-walk-study.jsonl (the rows of docs/results/training-speed.json).
 #
@@ -15,7 +16,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, symmetry, buckets16 or symmetry-buckets16}
+VARIANT=${1:?variant: default, symmetry, mirror-loss, buckets16 or symmetry-buckets16}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -24,9 +25,10 @@ DIR=runs/$RUN
 case $VARIANT in
   default) EXTRA=() ;;
   symmetry) EXTRA=(--set ppo.symmetry=augment) ;;
+  mirror-loss) EXTRA=(--set ppo.symmetry=mirror-loss) ;;
   buckets16) EXTRA=(--set env.domain_rand.buckets=16) ;;
   symmetry-buckets16) EXTRA=(--set ppo.symmetry=augment --set env.domain_rand.buckets=16) ;;
-  *) echo "unknown variant '$VARIANT' (default, symmetry, buckets16, symmetry-buckets16)" >&2; exit 2 ;;
+  *) echo "unknown variant '$VARIANT' (default, symmetry, mirror-loss, buckets16, symmetry-buckets16)" >&2; exit 2 ;;
 esac
 SETS=(--set train.seed=$SEED --set ppo.seed=$SEED --set train.iterations=$MAX --set train.save_interval=25
       --set train.eval.interval=25 --set train.eval.robots=20 "${EXTRA[@]}")
@@ -74,7 +76,7 @@ import json, os, platform, sys
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
 row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
 cpus = os.cpu_count()
-print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": "symmetry" in variant,
+print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": {"symmetry": "augment", "mirror-loss": "mirror-loss"}.get(variant.replace("-buckets16", ""), "none"),
                   "buckets": 16 if "buckets16" in variant else 0, "default_config": variant == "default",
                   "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),

@@ -112,6 +112,9 @@ fn scalars(s: &IterationStats, transitions_total: f64, wall_s: f64) -> Vec<(Stri
         ("Perf/collection_time".into(), s.collect_seconds),
         ("Perf/learning_time".into(), s.update_seconds),
     ];
+    if let Some(m) = s.update.mirror_loss {
+        v.push(("Loss/mirror".into(), m as f64));
+    }
     if let Some(r) = s.mean_episode_return {
         v.push(("Train/mean_reward".into(), r as f64));
     }

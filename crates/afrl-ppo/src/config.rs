@@ -26,6 +26,11 @@ pub enum Symmetry {
     /// Every trajectory also enters the batch mirrored (observations, actions and the old
     /// policy's mean through the env's maps; advantages and returns unchanged).
     Augment,
+    /// The batch as collected, plus `mirror_loss_coef` times the mean squared gap between the
+    /// actor's mean on the mirrored history and the mirror of its mean on the original one
+    /// (the latter held fixed): a penalty on asymmetry instead of twice the data.
+    #[serde(rename = "mirror-loss")]
+    MirrorLoss,
 }
 
 /// Learning-rate schedule.
@@ -90,6 +95,8 @@ pub struct PpoConfig {
     pub seed: u64,
     pub policy: PolicyConfig,
     pub symmetry: Symmetry,
+    /// Weight of the mirror loss (`symmetry = "mirror-loss"` only).
+    pub mirror_loss_coef: f32,
 }
 
 impl Default for PpoConfig {
@@ -113,6 +120,7 @@ impl Default for PpoConfig {
             seed: 1,
             policy: PolicyConfig::default(),
             symmetry: Symmetry::None,
+            mirror_loss_coef: 1.0,
         }
     }
 }
@@ -151,6 +159,7 @@ impl PpoConfig {
         check_unit("clip_param", self.clip_param, true)?;
         check_nonneg("value_loss_coef", self.value_loss_coef)?;
         check_nonneg("entropy_coef", self.entropy_coef)?;
+        check_nonneg("mirror_loss_coef", self.mirror_loss_coef)?;
         check_pos("learning_rate", self.learning_rate)?;
         check_pos("desired_kl", self.desired_kl)?;
         check_pos("min_lr", self.min_lr)?;

@@ -8,6 +8,7 @@ use burn::tensor::{activation, Device, Int, Tensor, TensorData};
 use crate::config::PpoConfig;
 use crate::fused;
 use crate::linalg::join_halves;
+use crate::mirror::mirror_rows;
 use crate::params::{ModelSpec, NetSpec};
 use crate::storage::MiniBatch;
 
@@ -163,17 +164,29 @@ impl<'a> Graph<'a> {
             fused::forward(spec, p, net, x, t_len, n_seq, h0, c0)
         };
         let (ta, tc) = join_halves(|| run(&spec.actor, obs, mem_a), || run(&spec.critic, critic_obs, mem_c));
-        let leaf = |net: &NetSpec, tape: fused::NetTape, x: &'a [f32]| {
-            let mut out = tensor2(&self.device, &tape.out, t_len * n_seq, net.output);
-            if self.device.is_autodiff() {
-                out = out.require_grad();
-            }
-            self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x, out: out.clone() });
-            out
-        };
-        let a = leaf(&spec.actor, ta, obs);
-        let c = leaf(&spec.critic, tc, critic_obs);
+        let a = self.fused_leaf(&spec.actor, ta, obs, t_len * n_seq);
+        let c = self.fused_leaf(&spec.critic, tc, critic_obs, t_len * n_seq);
         (a, c)
+    }
+
+    /// One network forward through the fused kernels (CPU path).
+    fn fused_one(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>) -> Tensor<2> {
+        let (h0, c0) = match m {
+            Some((h, c)) => (Some(h.as_slice()), Some(c.as_slice())),
+            None => (None, None),
+        };
+        let tape = fused::forward(spec, &self.params, net, x, t_len, n_seq, h0, c0);
+        self.fused_leaf(net, tape, x, t_len * n_seq)
+    }
+
+    /// A fused run's output as a burn leaf; `gradients` takes its gradient back through the tape.
+    fn fused_leaf(&self, net: &NetSpec, tape: fused::NetTape, x: &'a [f32], rows: usize) -> Tensor<2> {
+        let mut out = tensor2(&self.device, &tape.out, rows, net.output);
+        if self.device.is_autodiff() {
+            out = out.require_grad();
+        }
+        self.fused.borrow_mut().push(FusedRun { net: net.clone(), tape, x, out: out.clone() });
+        out
     }
 
     pub fn std(&self, spec: &ModelSpec) -> Tensor<1> {
@@ -187,6 +200,8 @@ pub struct Loss {
     pub surrogate: f32,
     pub value: f32,
     pub entropy: f32,
+    /// The mirror loss before its coefficient (None: `symmetry` is not "mirror-loss").
+    pub mirror: Option<f32>,
     /// New action means `[n × A]` (row order of the mini-batch), for the KL estimate.
     pub mu: Vec<f32>,
     pub sigma: Vec<f32>,
@@ -218,7 +233,20 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
         )
     };
     let mu = mu_all.select(0, rows.clone());
-    let value = value_all.select(0, rows).reshape([n]);
+    let value = value_all.select(0, rows.clone()).reshape([n]);
+
+    // The mirror loss (rsl_rl's): the actor's mean on the mirrored history against the mirror
+    // of its mean on the original, the latter held fixed, so only the mirrored pass learns.
+    let mirror = mb.action_map.as_ref().map(|map| {
+        let mu_m_all = if g.lstm_impl == LstmImpl::Fused {
+            g.fused_one(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a)
+        } else {
+            let x = tensor2(dev, &mb.mirror_obs, rows_total, d.num_obs);
+            g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq))
+        };
+        let target = mirror_rows(map, &to_vec(mu.clone().detach()));
+        (mu_m_all.select(0, rows) - tensor2(dev, &target, n, d.num_actions)).square().mean()
+    });
 
     let std = g.std(spec);
     let std2 = std.clone().unsqueeze::<2>();
@@ -250,12 +278,16 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
         (value - returns).square().mean()
     };
 
-    let total = surrogate.clone() + value_loss.clone().mul_scalar(cfg.value_loss_coef) - entropy.clone().mul_scalar(cfg.entropy_coef);
+    let mut total = surrogate.clone() + value_loss.clone().mul_scalar(cfg.value_loss_coef) - entropy.clone().mul_scalar(cfg.entropy_coef);
+    if let Some(m) = &mirror {
+        total = total + m.clone().mul_scalar(cfg.mirror_loss_coef);
+    }
     Loss {
         total,
         surrogate: to_vec(surrogate.detach())[0],
         value: to_vec(value_loss.detach())[0],
         entropy: to_vec(entropy.detach())[0],
+        mirror: mirror.map(|m| to_vec(m.detach())[0]),
         mu: to_vec(mu.detach()),
         sigma: to_vec(std.detach()),
     }

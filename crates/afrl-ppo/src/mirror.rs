@@ -59,7 +59,8 @@ impl MirrorMaps {
     }
 }
 
-fn mirror_rows(map: &SignedMap, rows: &[f32]) -> Vec<f32> {
+/// Every `map.len()`-wide row of `rows` through `map`.
+pub fn mirror_rows(map: &SignedMap, rows: &[f32]) -> Vec<f32> {
     let n = map.len();
     let mut out = vec![0.0; rows.len()];
     for (x, y) in rows.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
@@ -117,6 +118,7 @@ impl Storage {
             mem_a0: twin_memory(&self.mem_a0),
             mem_c0: twin_memory(&self.mem_c0),
             mirrored: true,
+            mirror_loss: None,
         }
     }
 }

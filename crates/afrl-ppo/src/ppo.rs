@@ -100,13 +100,16 @@ pub struct UpdateStats {
     pub grad_norm: f32,
     pub learning_rate: f32,
     pub gradient_steps: usize,
+    /// Mean mirror loss (before its coefficient) when `symmetry = "mirror-loss"`.
+    pub mirror_loss: Option<f32>,
 }
 
-/// One gradient step on one mini-batch; returns (surrogate, value, entropy, kl, grad norm).
+/// One gradient step on one mini-batch; returns (surrogate, value, entropy, kl, grad norm,
+/// mirror loss or 0).
 /// With several processes the KL that adapts the learning rate and the gradient are their
 /// means over the processes (each holds an equal share of the mini-batch), before clipping.
 #[allow(clippy::too_many_arguments)]
-pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, comm: &dyn Collective) -> Result<[f32; 5], PpoError> {
+pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mut f32, mb: &MiniBatch, cfg: &PpoConfig, device: &Device, lstm_impl: LstmImpl, comm: &dyn Collective) -> Result<[f32; 6], PpoError> {
     let g = Graph::with_lstm(spec, params, device, true, lstm_impl);
     let loss = ppo_loss(&g, spec, mb, cfg);
     let mut kl = [collected_kl(mb, &loss.mu, &loss.sigma)];
@@ -125,7 +128,7 @@ pub fn train_step(spec: &ModelSpec, params: &mut [f32], adam: &mut Adam, lr: &mu
         )));
     }
     adam.update(params, &grads, *lr);
-    Ok([loss.surrogate, loss.value, loss.entropy, kl, norm])
+    Ok([loss.surrogate, loss.value, loss.entropy, kl, norm, loss.mirror.unwrap_or(0.0)])
 }
 
 /// The whole update on a filled storage (returns already computed).
@@ -151,7 +154,7 @@ pub fn update_with(
     let recurrent = spec.arch == Arch::Lstm;
     // Recurrent batches are the same every epoch (fixed env groups, as rsl_rl): build them once.
     let fixed = recurrent.then(|| storage.epoch_batches(true, cfg.num_mini_batches, rng));
-    let mut sums = [0.0f64; 5];
+    let mut sums = [0.0f64; 6];
     let mut n = 0usize;
     for _ in 0..cfg.num_learning_epochs {
         let shuffled;
@@ -170,11 +173,15 @@ pub fn update_with(
             n += 1;
         }
     }
-    // Surrogate, value loss and entropy differ between processes; KL and norm already agree.
-    let mut local = [sums[0], sums[1], sums[2]];
+    // Surrogate, value loss, entropy and mirror loss differ between processes; KL and norm
+    // already agree.
+    let mut local = [sums[0], sums[1], sums[2], sums[5]];
     comm.sum_f64(&mut local);
     let k = comm.size() as f64;
-    sums[..3].iter_mut().zip(local).for_each(|(s, v)| *s = v / k);
+    for (i, v) in [0, 1, 2, 5].into_iter().zip(local) {
+        sums[i] = v / k;
+    }
     let m = |k: usize| (sums[k] / n as f64) as f32;
-    Ok(UpdateStats { surrogate_loss: m(0), value_loss: m(1), entropy: m(2), kl: m(3), grad_norm: m(4), learning_rate: *lr, gradient_steps: n })
+    let mirror_loss = (cfg.symmetry == crate::config::Symmetry::MirrorLoss).then(|| m(5));
+    Ok(UpdateStats { surrogate_loss: m(0), value_loss: m(1), entropy: m(2), kl: m(3), grad_norm: m(4), learning_rate: *lr, gradient_steps: n, mirror_loss })
 }

@@ -59,7 +59,8 @@ pub trait VecEnv {
     fn load_state(&mut self, _state: &[u8]) -> Result<(), String> {
         Err("this environment cannot restore a snapshot".into())
     }
-    /// Left-right mirror maps of the observations and actions (`ppo.symmetry = "augment"`).
+    /// Left-right mirror maps of the observations and actions (`ppo.symmetry = "augment"` or
+    /// `"mirror-loss"`).
     fn mirror(&self) -> Option<MirrorMaps> {
         None
     }
@@ -290,6 +291,15 @@ impl Learner {
                 maps.check(d.num_obs, d.num_critic_obs, d.num_actions).map_err(PpoError::Env)?;
                 mirrored = self.storage.with_mirror(&maps);
                 &mirrored
+            }
+            Symmetry::MirrorLoss => {
+                if self.storage.mirror_loss.is_none() {
+                    let maps = env.mirror().ok_or_else(|| PpoError::Env("ppo.symmetry = \"mirror-loss\" needs an environment that provides mirror maps".into()))?;
+                    let d = self.spec.dims;
+                    maps.check(d.num_obs, d.num_critic_obs, d.num_actions).map_err(PpoError::Env)?;
+                    self.storage.mirror_loss = Some(maps);
+                }
+                &self.storage
             }
         };
         let upd = update_with(&self.spec, &mut self.params, &mut self.adam, &mut self.learning_rate, batch, &self.cfg, &self.device, self.lstm_impl, &mut self.rng, comm)?;

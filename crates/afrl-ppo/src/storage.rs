@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use rand::Rng;
 
 use crate::inference::Memory;
+use crate::mirror::{mirror_rows, MirrorMaps, SignedMap};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Storage {
@@ -35,6 +36,9 @@ pub struct Storage {
     pub mem_c0: Option<Memory>,
     /// Odd environments are the mirrored twins of the even ones (`Storage::with_mirror`).
     pub mirrored: bool,
+    /// Maps of the mirror loss (`ppo.symmetry = "mirror-loss"`): every mini-batch then also
+    /// carries its observations mirrored.
+    pub mirror_loss: Option<MirrorMaps>,
 }
 
 /// One mini-batch, ready for the loss. Recurrent batches are padded time-major sequences
@@ -59,6 +63,9 @@ pub struct MiniBatch {
     /// is measured on the collected transitions only; a twin's old mean is the mirror of its
     /// original's, not the old policy's own output, so it would read as change.
     pub twin: Vec<bool>,
+    /// `obs` mirrored row by row, and the action map, for the mirror loss (empty / None: off).
+    pub mirror_obs: Vec<f32>,
+    pub action_map: Option<SignedMap>,
 }
 
 impl MiniBatch {
@@ -68,6 +75,13 @@ impl MiniBatch {
 
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
+    }
+
+    /// Adds what the mirror loss needs: the observations mirrored, and the action map.
+    pub fn add_mirror(&mut self, maps: &MirrorMaps) {
+        // Padding rows are zeros, and a signed permutation keeps them zeros.
+        self.mirror_obs = mirror_rows(&maps.obs, &self.obs);
+        self.action_map = Some(maps.actions.clone());
     }
 }
 
@@ -117,6 +131,7 @@ impl Storage {
             mem_a0: None,
             mem_c0: None,
             mirrored: false,
+            mirror_loss: None,
         }
     }
 
@@ -164,6 +179,7 @@ impl Storage {
             mem_a0: mem(&self.mem_a0),
             mem_c0: mem(&self.mem_c0),
             mirrored: self.mirrored && envs.start % 2 == 0,
+            mirror_loss: self.mirror_loss.clone(),
         }
     }
 
@@ -238,6 +254,8 @@ impl Storage {
             old_mu: Vec::new(),
             old_sigma: Vec::new(),
             twin: Vec::new(),
+            mirror_obs: Vec::new(),
+            action_map: None,
         }
     }
 
@@ -302,7 +320,7 @@ impl Storage {
     /// Mini-batches of one epoch: recurrent ones take `envs / n` whole robots each, in order (as
     /// rsl_rl); feed-forward ones are a random partition of all transitions (as rsl_rl).
     pub fn epoch_batches(&self, recurrent: bool, n: usize, rng: &mut impl Rng) -> Vec<MiniBatch> {
-        if recurrent {
+        let mut batches: Vec<MiniBatch> = if recurrent {
             let per = self.envs / n;
             (0..n).into_par_iter().map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
         } else {
@@ -311,6 +329,10 @@ impl Storage {
             perm.shuffle(rng);
             let per = total / n;
             (0..n).map(|k| self.flat_batch(&perm[k * per..(k + 1) * per])).collect()
+        };
+        if let Some(maps) = &self.mirror_loss {
+            batches.iter_mut().for_each(|mb| mb.add_mirror(maps));
         }
+        batches
     }
 }

@@ -69,3 +69,14 @@ pub fn evaluate_point_mass(l: &afrl_ppo::Learner, episode: u32) -> f32 {
     total.iter().sum::<f32>() / 256.0
 }
 
+
+/// Mirror maps for [`DIMS`]: a signed permutation of each kind (not symmetric data; for the
+/// mirror loss's gradients only).
+pub fn tiny_maps() -> afrl_ppo::MirrorMaps {
+    use afrl_ppo::SignedMap;
+    afrl_ppo::MirrorMaps {
+        obs: SignedMap { index: vec![1, 0, 2], sign: vec![1.0, 1.0, -1.0] },
+        critic_obs: SignedMap { index: vec![1, 0, 2, 3], sign: vec![1.0, 1.0, -1.0, 1.0] },
+        actions: SignedMap { index: vec![1, 0], sign: vec![-1.0, 1.0] },
+    }
+}

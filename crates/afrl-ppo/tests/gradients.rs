@@ -47,6 +47,67 @@ fn check(arch: Arch, imp: LstmImpl) {
     eprintln!("{arch:?} {imp:?}: {} parameters, worst relative error {worst:.2e}", spec.total);
 }
 
+/// The mirror loss's target (the mirror of the original mean) is held fixed: finite differences
+/// of the loss with the target frozen at its value match the analytic gradient.
+#[test]
+fn mirror_loss_gradient_matches_finite_differences_of_the_same_loss() {
+    for (arch, imp) in [(Arch::Lstm, LstmImpl::Burn), (Arch::Lstm, LstmImpl::Fused), (Arch::Mlp, LstmImpl::Burn)] {
+        check_mirror_target_fixed(arch, imp);
+    }
+}
+
+fn check_mirror_target_fixed(arch: Arch, imp: LstmImpl) {
+    let spec = ModelSpec::new(DIMS, &tiny_policy(arch)).unwrap();
+    let mut rng = Pcg64::seed_from_u64(3);
+    let params = spec.init(&mut rng);
+    let storage = filled_storage(&spec, &params, 6, 4, 11);
+    let plain_mb = if arch == Arch::Lstm { storage.recurrent_batch(0..4) } else { storage.flat_batch(&(0..24).collect::<Vec<_>>()) };
+    let mut mb = plain_mb.clone();
+    mb.add_mirror(&tiny_maps());
+    let coef = 5.0f32;
+    let cfg = PpoConfig { clip_param: 0.9, mirror_loss_coef: coef, ..PpoConfig::default() };
+    let ad = Device::flex().autodiff();
+    let plain = Device::flex();
+    let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
+    let loss = ppo_loss(&g, &spec, &mb, &cfg);
+    assert!(loss.mirror.unwrap() > 1e-4, "an untrained tiny policy is not symmetric: mirror loss {:?}", loss.mirror);
+    let grads = g.gradients(&spec, &loss.total);
+    // The frozen target: the mirror of the mean at `params`.
+    let maps = tiny_maps();
+    let target: Vec<f32> = loss.mu.chunks(2).flat_map(|m| [maps.actions.sign[0] * m[maps.actions.index[0]], maps.actions.sign[1] * m[maps.actions.index[1]]]).collect();
+    let loss_at = |p: &[f32]| -> f64 {
+        let g = Graph::with_lstm(&spec, p, &plain, false, imp);
+        let base = afrl_ppo::graph::to_vec(ppo_loss(&g, &spec, &plain_mb, &cfg).total)[0] as f64;
+        // The mirrored pass at p: the mean on the mirrored observations, rows as in the batch.
+        let g2 = Graph::with_lstm(&spec, p, &plain, false, imp);
+        let mut mmb = plain_mb.clone();
+        mmb.obs = mb.mirror_obs.clone();
+        let mu_m = ppo_loss(&g2, &spec, &mmb, &cfg).mu;
+        let mse = mu_m.iter().zip(&target).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / target.len() as f64;
+        base + coef as f64 * mse
+    };
+    let eps = 2e-3f32;
+    let mut worst = 0.0f64;
+    for i in 0..spec.total {
+        let mut p = params.clone();
+        p[i] += eps;
+        let up = loss_at(&p);
+        p[i] -= 2.0 * eps;
+        let down = loss_at(&p);
+        let fd = (up - down) / (2.0 * eps as f64);
+        let an = grads[i] as f64;
+        let err = (fd - an).abs() / (1e-2 + an.abs().max(fd.abs()));
+        assert!(err < 2e-2, "{arch:?} {imp:?} param {i}: autodiff {an} vs finite differences {fd}");
+        worst = worst.max(err);
+    }
+    // And the mirror term changes the gradient (it is not silently dropped).
+    let g0 = Graph::with_lstm(&spec, &params, &ad, true, imp);
+    let plain_grads = g0.gradients(&spec, &ppo_loss(&g0, &spec, &plain_mb, &cfg).total);
+    let diff = grads.iter().zip(&plain_grads).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(diff > 1e-3, "the mirror loss should move the actor's gradient (max change {diff})");
+    eprintln!("{arch:?} {imp:?} mirror loss: worst relative error {worst:.2e}, max gradient change {diff:.3}");
+}
+
 #[test]
 fn lstm_loss_gradient_matches_finite_differences() {
     check(Arch::Lstm, LstmImpl::Burn);
@@ -71,23 +132,42 @@ fn fused_networks_equal_burn_networks() {
     }
 }
 
+/// The same with the mirror loss on: its extra actor pass agrees between the two paths.
+#[test]
+fn fused_networks_equal_burn_networks_with_the_mirror_loss() {
+    fused_vs_burn_with(Arch::Lstm, true);
+}
+
 fn fused_vs_burn(arch: Arch) {
+    fused_vs_burn_with(arch, false);
+}
+
+fn fused_vs_burn_with(arch: Arch, mirror_loss: bool) {
     let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
     let policy = afrl_ppo::PolicyConfig { arch, ..afrl_ppo::PolicyConfig::default() };
     let spec = ModelSpec::new(dims, &policy).unwrap();
     let mut rng = Pcg64::seed_from_u64(8);
     let params = spec.init(&mut rng);
     let storage = filled_storage(&spec, &params, 24, 16, 4);
-    let mb = if arch == Arch::Lstm { storage.recurrent_batch(4..12) } else { storage.flat_batch(&(0..200).collect::<Vec<_>>()) };
+    let mut mb = if arch == Arch::Lstm { storage.recurrent_batch(4..12) } else { storage.flat_batch(&(0..200).collect::<Vec<_>>()) };
+    if mirror_loss {
+        // Any signed permutations do for the comparison: reverse the inputs, flip some signs.
+        let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 3 == 0 { -1.0 } else { 1.0 }).collect() };
+        mb.add_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+    }
     let cfg = PpoConfig::default();
     let ad = Device::flex().autodiff();
     let run = |imp| {
         let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
         let l = ppo_loss(&g, &spec, &mb, &cfg);
-        (l.surrogate, l.value, l.mu.clone(), g.gradients(&spec, &l.total))
+        (l.surrogate, l.value, l.mu.clone(), l.mirror, g.gradients(&spec, &l.total))
     };
-    let (s1, v1, mu1, g1) = run(LstmImpl::Burn);
-    let (s2, v2, mu2, g2) = run(LstmImpl::Fused);
+    let (s1, v1, mu1, m1, g1) = run(LstmImpl::Burn);
+    let (s2, v2, mu2, m2, g2) = run(LstmImpl::Fused);
+    assert_eq!(m1.is_some(), mirror_loss);
+    if let (Some(a), Some(b)) = (m1, m2) {
+        assert!((a - b).abs() < 1e-5 * (1.0 + a.abs()), "mirror loss {a} vs {b}");
+    }
     assert!((s1 - s2).abs() < 1e-5 && (v1 - v2).abs() < 1e-5 * (1.0 + v1.abs()), "losses {s1} {v1} vs {s2} {v2}");
     for (a, b) in mu1.iter().zip(&mu2) {
         assert!((a - b).abs() < 1e-5, "mu {a} vs {b}");

@@ -1,6 +1,7 @@
-//! Symmetry augmentation (`ppo.symmetry = "augment"`) on the point-mass task, which is
-//! symmetric under x -> -x: the mirrored batch is the rollout plus its mirror image, and
-//! training on it makes the policy more symmetric while it still learns.
+//! Symmetry augmentation (`ppo.symmetry = "augment"`) and the mirror loss (`"mirror-loss"`) on
+//! the point-mass task, which is symmetric under x -> -x: the mirrored batch is the rollout plus
+//! its mirror image; the mirror loss penalizes the gap between the policy and its mirror. Either
+//! makes the policy more symmetric while it still learns.
 mod common;
 use afrl_ppo::envs::PointMass;
 use afrl_ppo::inference::Memory;
@@ -64,9 +65,9 @@ fn asymmetry(l: &Learner) -> f32 {
 }
 
 #[test]
-fn augmentation_makes_the_policy_more_symmetric_and_it_still_learns() {
+fn augmentation_and_the_mirror_loss_make_the_policy_more_symmetric_and_it_still_learns() {
     let mut results = Vec::new();
-    for symmetry in [Symmetry::None, Symmetry::Augment] {
+    for symmetry in [Symmetry::None, Symmetry::Augment, Symmetry::MirrorLoss] {
         let mut env = PointMass::new(64, 50, 1);
         let mut l = Learner::for_env(config(symmetry), &env).unwrap();
         let before = asymmetry(&l);
@@ -81,7 +82,9 @@ fn augmentation_makes_the_policy_more_symmetric_and_it_still_learns() {
         eprintln!("{symmetry:?}: asymmetry {before:.4} -> {after:.4}, evaluation return {ret:.2}");
         results.push((after, ret));
     }
-    let ((plain, plain_ret), (aug, aug_ret)) = (results[0], results[1]);
+    let ((plain, plain_ret), (aug, aug_ret), (ml, ml_ret)) = (results[0], results[1], results[2]);
     assert!(aug < 0.5 * plain, "augmented asymmetry {aug} vs plain {plain}");
     assert!(aug_ret > plain_ret - 2.0, "augmented return {aug_ret} vs plain {plain_ret}");
+    assert!(ml < 0.5 * plain, "mirror-loss asymmetry {ml} vs plain {plain}");
+    assert!(ml_ret > plain_ret - 2.0, "mirror-loss return {ml_ret} vs plain {plain_ret}");
 }
