@@ -220,6 +220,15 @@ fn bench_learner_reports_update_and_inference_time() {
     assert!(v["update_seconds"].as_f64().unwrap() > 0.0, "{v}");
     assert!(v["inference_seconds_per_iteration"].as_f64().unwrap() > 0.0, "{v}");
     assert_eq!(v["robots"], 8);
+    assert_eq!(v["symmetry"], "none");
+    // Both symmetry modes run with the G1's mirror maps.
+    for mode in ["augment", "mirror-loss"] {
+        let (code, out, err) = afrl(&["bench", "learner", "--robots", "8", "--steps", "4", "--threads", "1", "--symmetry", mode, "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        assert_eq!(v["symmetry"], mode, "{v}");
+        assert!(v["update_seconds"].as_f64().unwrap() > 0.0, "{v}");
+    }
 }
 
 #[test]

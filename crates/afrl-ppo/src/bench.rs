@@ -8,7 +8,8 @@ use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
 use serde::Serialize;
 
-use crate::config::PpoConfig;
+use crate::config::{PpoConfig, Symmetry};
+use crate::mirror::MirrorMaps;
 use crate::inference::{net_step, Memory};
 use crate::linalg::join_halves;
 use crate::params::Dims;
@@ -21,6 +22,8 @@ pub struct BenchResult {
     pub robots: usize,
     pub steps: usize,
     pub threads: usize,
+    /// How the update used the mirror maps (`ppo.symmetry`).
+    pub symmetry: Symmetry,
     /// Wall time of one `update` (5 epochs × 4 mini-batches by default), in steady state.
     pub update_seconds: f64,
     /// The same for the process's first update (buffers not yet allocated).
@@ -36,7 +39,13 @@ pub struct BenchResult {
 
 /// Runs the benchmark with the default config in the current rayon pool.
 pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
-    let cfg = PpoConfig { num_steps_per_env: steps, ..PpoConfig::default() };
+    bench_learner_with(dims, num_envs, steps, None)
+}
+
+/// The same with `ppo.symmetry` on (`Some`): its maps and what the update does with them.
+pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: Option<(Symmetry, MirrorMaps)>) -> Result<BenchResult, PpoError> {
+    let sym = symmetry.as_ref().map_or(Symmetry::None, |(s, _)| *s);
+    let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, ..PpoConfig::default() };
     let mut l = Learner::new(cfg, dims, num_envs)?;
     let mut rng = Pcg64::seed_from_u64(7);
     let (spec, p) = (&l.spec, &l.params);
@@ -76,6 +85,19 @@ pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchR
     s.mem_c0 = Some(Memory { hidden: mem_c.hidden, h: mem_c.h.clone(), c: mem_c.c.clone() });
     let last: Vec<f32> = (0..num_envs).map(|_| rng.random_range(0.0..1.0)).collect();
     s.compute_returns(&last, l.cfg.gamma, l.cfg.lam);
+    // What the runner does before its update (the twins' construction is part of the cost).
+    let augmented;
+    let batch = match &symmetry {
+        Some((Symmetry::Augment, maps)) => {
+            augmented = Some(l.storage.with_mirror(maps));
+            augmented.as_ref().unwrap()
+        }
+        Some((Symmetry::MirrorLoss, maps)) => {
+            l.storage.mirror_loss = Some(maps.clone());
+            &l.storage
+        }
+        _ => &l.storage,
+    };
 
     // The first update of a process also pays for faulting in its activation buffers, which
     // later iterations reuse; training runs thousands, so the second one is the figure.
@@ -84,7 +106,7 @@ pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchR
     for t in &mut times {
         let c0 = process_cpu_seconds();
         let t1 = Instant::now();
-        update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, &l.storage, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
+        update(&l.spec, &mut l.params, &mut l.adam, &mut l.learning_rate, batch, &l.cfg, &l.device, l.lstm_impl, &mut rng)?;
         *t = t1.elapsed().as_secs_f64();
         cpu = c0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     }
@@ -92,6 +114,7 @@ pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchR
         robots: num_envs,
         steps,
         threads: rayon::current_num_threads(),
+        symmetry: sym,
         update_seconds: times[1],
         first_update_seconds: times[0],
         update_cpu_seconds: cpu,
