@@ -5,8 +5,10 @@
 #
 #   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
 #
-# VARIANT: default | symmetry | mirror-loss | buckets16 | symmetry-buckets16 (symmetry: the
-# mirrored twins of `ppo.symmetry = "augment"`; mirror-loss: `ppo.symmetry = "mirror-loss"`). Runs go to runs/ttw-VARIANT-sSEED;
+# VARIANT: default, or features joined by "+": symmetry (the mirrored twins of
+# `ppo.symmetry = "augment"`), mirror-loss (`ppo.symmetry = "mirror-loss"`), buckets16
+# (`env.domain_rand.buckets = 16`: robots share one MuJoCo model per bucket); e.g.
+# mirror-loss+buckets16. Runs go to runs/ttw-VARIANT-sSEED ("+" written as "_");
 # rerunning after a kill resumes from the last checkpoint. One JSON line per run is appended to
 # runs/time-to-walk-study.jsonl (the rows of docs/results/training-speed.json).
 #
@@ -16,20 +18,25 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, symmetry, mirror-loss, buckets16 or symmetry-buckets16}
+VARIANT=${1:?variant: default, or symmetry, mirror-loss, buckets16 joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
-RUN=ttw-$VARIANT-s$SEED
+RUN=ttw-${VARIANT//+/_}-s$SEED
 DIR=runs/$RUN
-case $VARIANT in
-  default) EXTRA=() ;;
-  symmetry) EXTRA=(--set ppo.symmetry=augment) ;;
-  mirror-loss) EXTRA=(--set ppo.symmetry=mirror-loss) ;;
-  buckets16) EXTRA=(--set env.domain_rand.buckets=16) ;;
-  symmetry-buckets16) EXTRA=(--set ppo.symmetry=augment --set env.domain_rand.buckets=16) ;;
-  *) echo "unknown variant '$VARIANT' (default, symmetry, mirror-loss, buckets16, symmetry-buckets16)" >&2; exit 2 ;;
-esac
+# A variant is "default" or features joined by "+": symmetry, mirror-loss, buckets16.
+EXTRA=()
+if [ "$VARIANT" != default ]; then
+  IFS=+ read -r -a FEATURES <<< "$VARIANT"
+  for f in "${FEATURES[@]}"; do
+    case $f in
+      symmetry) EXTRA+=(--set ppo.symmetry=augment) ;;
+      mirror-loss) EXTRA+=(--set ppo.symmetry=mirror-loss) ;;
+      buckets16) EXTRA+=(--set env.domain_rand.buckets=16) ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or symmetry, mirror-loss, buckets16 joined by +)" >&2; exit 2 ;;
+    esac
+  done
+fi
 SETS=(--set train.seed=$SEED --set ppo.seed=$SEED --set train.iterations=$MAX --set train.save_interval=25
       --set train.eval.interval=25 --set train.eval.robots=20 "${EXTRA[@]}")
 # Extra settings for a smoke test of this script (e.g. TTW_SETS="--set train.num_robots=16").
@@ -76,8 +83,8 @@ import json, os, platform, sys
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
 row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
 cpus = os.cpu_count()
-print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": {"symmetry": "augment", "mirror-loss": "mirror-loss"}.get(variant.replace("-buckets16", ""), "none"),
-                  "buckets": 16 if "buckets16" in variant else 0, "default_config": variant == "default",
+print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": "augment" if "symmetry" in variant.split("+") else "mirror-loss" if "mirror-loss" in variant.split("+") else "none",
+                  "buckets": 16 if "buckets16" in variant.split("+") else 0, "default_config": variant == "default",
                   "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
                   "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
