@@ -35,9 +35,14 @@ pub struct BenchEnvArgs {
     /// per-robot draws and model copies (alternating, `--reps` times each).
     #[arg(long)]
     shared_buckets: Option<usize>,
-    /// Repetitions of each side of `--shared-buckets`.
+    /// Repetitions of each side of `--shared-buckets` and of `--policy`.
     #[arg(long, default_value_t = 3)]
     reps: usize,
+    /// With `--terrain`: also step flat ground and the terrain with this policy's actions
+    /// (deterministic; its inference is not timed), alternating `--reps` times, so that both
+    /// sides simulate walking robots as training does rather than robots that tip and lie.
+    #[arg(long)]
+    policy: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -75,6 +80,43 @@ fn compare_sharing(cfg: &afrl_sim::config::EnvConfig, buckets: usize, a: &BenchE
     }))
 }
 
+/// Flat ground against `terrain`, both stepped with `policy`'s actions, alternating.
+fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std::path::Path, a: &BenchEnvArgs) -> Result<serde_json::Value> {
+    let actor = afrl_policy::Actor::load(policy)?;
+    let mut flat = cfg.clone();
+    flat.terrain.spec = "plane".into();
+    let mut rough = cfg.clone();
+    rough.terrain.spec = terrain.to_string();
+    for c in [&mut flat, &mut rough] {
+        crate::play::fit_height_scan(c, &actor);
+        crate::play::check_actor(c, &actor, &policy.display().to_string())?;
+        c.validate()?;
+    }
+    let (mut f, mut t, mut f_cpu, mut t_cpu) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..a.reps.max(1) {
+        for (c, wall, cpu) in [(&flat, &mut f, &mut f_cpu), (&rough, &mut t, &mut t_cpu)] {
+            let mut p = afrl_policy::BatchPolicy::new(actor.clone(), a.robots);
+            let mut act = |env: &afrl_sim::VecEnv, out: &mut [f32]| {
+                p.reset(env.dones());
+                p.act(env.obs(), out).expect("the actor's sizes were checked");
+            };
+            let (w, u) = afrl_sim::bench::bench_env_driven(c.clone(), a.robots, a.steps, a.seed, &mut act)?;
+            wall.push(w);
+            cpu.push(u);
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    Ok(serde_json::json!({
+        "policy": policy.display().to_string(),
+        "flat_transitions_per_s": f,
+        "terrain_transitions_per_s": t,
+        "terrain_over_flat": mean(&t) / mean(&f),
+        "flat_transitions_per_cpu_s": f_cpu,
+        "terrain_transitions_per_cpu_s": t_cpu,
+        "terrain_over_flat_cpu": mean(&t_cpu) / mean(&f_cpu),
+    }))
+}
+
 pub fn run(a: BenchEnvArgs) -> Result<()> {
     let mut cfg = crate::config_file::env_config(a.config.as_deref())?;
     cfg.threads = a.threads;
@@ -93,6 +135,11 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
             Some(afrl_sim::bench::bench_env_only(tc, a.robots, a.steps, a.seed)?)
         }
         None => None,
+    };
+    let driven = match (&a.policy, &a.terrain) {
+        (Some(_), None) => anyhow::bail!("--policy compares flat ground with a terrain: give --terrain SPEC too"),
+        (Some(p), Some(spec)) => Some(compare_driven(&cfg, spec, p, &a)?),
+        _ => None,
     };
     let sharing = match a.shared_buckets {
         Some(0) => anyhow::bail!("--shared-buckets must be at least 1"),
@@ -113,6 +160,9 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         if let Some(c) = &sharing {
             v["model_sharing"] = c.clone();
         }
+        if let Some(d) = &driven {
+            v["driven"] = d.clone();
+        }
         println!("{v}");
     } else {
         if let Some(c) = &sharing {
@@ -123,6 +173,12 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
         }
         if let (Some(spec), Some(t)) = (&a.terrain, terrain) {
             println!("on {spec}: env {t:.0} transitions/s ({:.2} x flat)", t / r.env_transitions_per_s);
+        }
+        if let (Some(spec), Some(d)) = (&a.terrain, &driven) {
+            println!(
+                "driven by {}: {spec} {:.2} x flat in wall time, {:.2} x in CPU time (flat {}, terrain {} transitions/s)",
+                d["policy"], d["terrain_over_flat"].as_f64().unwrap_or(f64::NAN), d["terrain_over_flat_cpu"].as_f64().unwrap_or(f64::NAN), d["flat_transitions_per_s"], d["terrain_transitions_per_s"]
+            );
         }
         println!(
             "{} robots, {} threads, dt {} x {}: env {:.0} transitions/s, bare MuJoCo {:.0} transitions/s ({:.0} physics steps/s), ratio {:.3}",

@@ -98,6 +98,28 @@ pub fn bench_env_timed(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -
     Ok((n / t0.elapsed().as_secs_f64(), n / (process_cpu_seconds() - c0)))
 }
 
+/// Transitions per wall-clock second and per CPU second of `env.step` alone, with the actions
+/// `act` writes for the env's current state (a policy's, so that robots walk as in training
+/// instead of tipping over and lying on the ground). `act`'s own time is not counted.
+pub fn bench_env_driven(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, act: &mut dyn FnMut(&VecEnv, &mut [f32])) -> Result<(f64, f64), EnvError> {
+    let mut env = VecEnv::new(cfg, robots, seed)?;
+    let mut actions = vec![0.0f32; robots * NUM_ACTIONS];
+    for _ in 0..10 {
+        act(&env, &mut actions);
+        env.step(&actions)?;
+    }
+    let (mut wall, mut cpu) = (0.0, 0.0);
+    for _ in 0..steps {
+        act(&env, &mut actions);
+        let (t0, c0) = (Instant::now(), process_cpu_seconds());
+        env.step(&actions)?;
+        wall += t0.elapsed().as_secs_f64();
+        cpu += process_cpu_seconds() - c0;
+    }
+    let n = (robots * steps) as f64;
+    Ok((n / wall, n / cpu))
+}
+
 /// Runs `steps` policy steps of the env (zero actions: the PD controller holds the default pose
 /// until the robot tips and is reset) and the same number of `decimation`-step rounds of bare
 /// `mj_step` on identical per-robot models and data, on the same thread pool. The bare loop
