@@ -141,6 +141,24 @@ fn bench_env_reports_both_throughputs() {
     assert_eq!(v["threads"], 1);
 }
 
+/// `--policy` steps flat ground and the terrain with the walker's actions; without a terrain
+/// there is nothing to compare, which the error says.
+#[test]
+fn bench_env_with_a_policy_compares_flat_and_terrain_driven_by_it() {
+    let w = walker();
+    let (code, out, err) = afrl(&["bench", "env", "--robots", "4", "--steps", "3", "--threads", "1", "--terrain", "stairs:0.1", "--policy", w.to_str().unwrap(), "--reps", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let d = &v["driven"];
+    for k in ["terrain_over_flat", "terrain_over_flat_cpu"] {
+        assert!(d[k].as_f64().unwrap() > 0.0, "{k}: {v}");
+    }
+    assert_eq!(d["flat_transitions_per_s"].as_array().unwrap().len(), 1, "{v}");
+    let (code, _, err) = afrl(&["bench", "env", "--robots", "4", "--steps", "3", "--policy", w.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--terrain"), "{err}");
+}
+
 #[test]
 fn terrain_reports_requested_and_measured_and_draws_png() {
     let (code, out, err) = afrl(&["terrain", "--spec", "stairs:0.15", "--json"]);
