@@ -25,24 +25,8 @@ fn check(arch: Arch, imp: LstmImpl) {
         let g = Graph::with_lstm(&spec, p, &plain, false, imp);
         afrl_ppo::graph::to_vec(ppo_loss(&g, &spec, &mb, &cfg).total)[0] as f64
     };
-    let eps = 2e-3f32;
-    let mut worst = 0.0f64;
-    let mut nonzero = 0;
-    for i in 0..spec.total {
-        let mut p = params.clone();
-        p[i] += eps;
-        let up = loss_at(&p);
-        p[i] -= 2.0 * eps;
-        let down = loss_at(&p);
-        let fd = (up - down) / (2.0 * eps as f64);
-        let an = grads[i] as f64;
-        let err = (fd - an).abs() / (1e-2 + an.abs().max(fd.abs()));
-        if an.abs() > 1e-4 {
-            nonzero += 1;
-        }
-        assert!(err < 2e-2, "{arch:?} {imp:?} param {i} ({}): autodiff {an} vs finite differences {fd}", spec.params.iter().find(|s| (s.offset..s.offset + s.len).contains(&i)).unwrap().name);
-        worst = worst.max(err);
-    }
+    let worst = assert_matches_finite_differences(&spec, &params, &grads, loss_at, &format!("{arch:?} {imp:?}"));
+    let nonzero = grads.iter().filter(|g| g.abs() > 1e-4).count();
     assert!(nonzero > spec.total / 2, "most gradients should be non-zero ({nonzero} of {})", spec.total);
     eprintln!("{arch:?} {imp:?}: {} parameters, worst relative error {worst:.2e}", spec.total);
 }
@@ -86,10 +70,22 @@ fn check_mirror_target_fixed(arch: Arch, imp: LstmImpl) {
         let mse = mu_m.iter().zip(&target).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / target.len() as f64;
         base + coef as f64 * mse
     };
+    let worst = assert_matches_finite_differences(&spec, &params, &grads, loss_at, &format!("{arch:?} {imp:?} mirror loss"));
+    // And the mirror term changes the gradient (it is not silently dropped).
+    let g0 = Graph::with_lstm(&spec, &params, &ad, true, imp);
+    let plain_grads = g0.gradients(&spec, &ppo_loss(&g0, &spec, &plain_mb, &cfg).total);
+    let diff = grads.iter().zip(&plain_grads).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(diff > 1e-3, "the mirror loss should move the actor's gradient (max change {diff})");
+    eprintln!("{arch:?} {imp:?} mirror loss: worst relative error {worst:.2e}, max gradient change {diff:.3}");
+}
+
+/// Every parameter's analytic gradient against central differences of `loss_at`; returns the
+/// worst relative error.
+fn assert_matches_finite_differences(spec: &ModelSpec, params: &[f32], grads: &[f32], loss_at: impl Fn(&[f32]) -> f64, what: &str) -> f64 {
     let eps = 2e-3f32;
     let mut worst = 0.0f64;
     for i in 0..spec.total {
-        let mut p = params.clone();
+        let mut p = params.to_vec();
         p[i] += eps;
         let up = loss_at(&p);
         p[i] -= 2.0 * eps;
@@ -97,15 +93,10 @@ fn check_mirror_target_fixed(arch: Arch, imp: LstmImpl) {
         let fd = (up - down) / (2.0 * eps as f64);
         let an = grads[i] as f64;
         let err = (fd - an).abs() / (1e-2 + an.abs().max(fd.abs()));
-        assert!(err < 2e-2, "{arch:?} {imp:?} param {i}: autodiff {an} vs finite differences {fd}");
+        assert!(err < 2e-2, "{what} param {i} ({}): autodiff {an} vs finite differences {fd}", spec.params.iter().find(|s| (s.offset..s.offset + s.len).contains(&i)).unwrap().name);
         worst = worst.max(err);
     }
-    // And the mirror term changes the gradient (it is not silently dropped).
-    let g0 = Graph::with_lstm(&spec, &params, &ad, true, imp);
-    let plain_grads = g0.gradients(&spec, &ppo_loss(&g0, &spec, &plain_mb, &cfg).total);
-    let diff = grads.iter().zip(&plain_grads).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
-    assert!(diff > 1e-3, "the mirror loss should move the actor's gradient (max change {diff})");
-    eprintln!("{arch:?} {imp:?} mirror loss: worst relative error {worst:.2e}, max gradient change {diff:.3}");
+    worst
 }
 
 #[test]
