@@ -24,6 +24,9 @@ MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
 RUN=ttw-${VARIANT//+/_}-s$SEED
 DIR=runs/$RUN
+# The walking criterion, used both on the in-training evaluation and on the 100-robot check.
+SURVIVAL=0.95
+MIN_VX=0.4
 # A variant is "default" or features joined by "+": symmetry, mirror-loss, buckets16.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
@@ -45,15 +48,15 @@ SETS+=("${SMOKE[@]}")
 
 # First evaluation at or after iteration $1 that meets the criterion, as "iteration" (or nothing).
 first_met() {
-  python3 - "$DIR/scalars.jsonl" "$1" <<'PY'
+  python3 - "$DIR/scalars.jsonl" "$1" "$SURVIVAL" "$MIN_VX" <<'PY'
 import json, sys
-after = int(sys.argv[2])
+after, survival, min_vx = int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
 for line in open(sys.argv[1]):
     try:
         r = json.loads(line)
     except ValueError:  # a line torn by a kill
         continue
-    if r.get("iteration", 0) >= after and r.get("Eval/plane/survival_rate", -1) >= 0.95 and r.get("Eval/plane/mean_vx_mps", -1) >= 0.4:
+    if r.get("iteration", 0) >= after and r.get("Eval/plane/survival_rate", -1) >= survival and r.get("Eval/plane/mean_vx_mps", -1) >= min_vx:
         print(r["iteration"]); break
 PY
 }
@@ -77,7 +80,7 @@ while :; do
   [ -z "$met" ] && met=$(first_met $after)
   if [ -z "$met" ]; then echo "$RUN: criterion not met in $MAX iterations" >&2; exit 1; fi
   play=$("$BIN" play --policy "$DIR/checkpoints/model_$met.safetensors" --cmd 0.5,0,0 --seconds 20 --robots 100 --json)
-  if python3 -c 'import json,sys; p=json.loads(sys.argv[1]); sys.exit(0 if p["survival_rate"]>=0.95 and p["mean_vx_mps"]>=0.4 else 1)' "$play"; then
+  if python3 -c 'import json,sys; p=json.loads(sys.argv[1]); sys.exit(0 if p["survival_rate"]>=float(sys.argv[2]) and p["mean_vx_mps"]>=float(sys.argv[3]) else 1)' "$play" "$SURVIVAL" "$MIN_VX"; then
     python3 - "$DIR/scalars.jsonl" "$met" "$VARIANT" "$SEED" "$RUN" "$play" >> runs/time-to-walk-study.jsonl <<'PY'
 import json, os, platform, sys
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])

@@ -48,6 +48,10 @@ pub struct BenchEnvArgs {
     json: bool,
 }
 
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
 /// Per-robot draws on own model copies against bucketed draws on shared models, alternating
 /// so that a change in machine load hits both sides alike.
 fn compare_sharing(cfg: &afrl_sim::config::EnvConfig, buckets: usize, a: &BenchEnvArgs) -> Result<serde_json::Value> {
@@ -67,7 +71,6 @@ fn compare_sharing(cfg: &afrl_sim::config::EnvConfig, buckets: usize, a: &BenchE
         shared.push(w);
         shared_cpu.push(c);
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(serde_json::json!({
         "buckets": buckets,
         "shared_models": models,
@@ -105,7 +108,6 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
             cpu.push(u);
         }
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(serde_json::json!({
         "policy": policy.display().to_string(),
         "flat_transitions_per_s": f,

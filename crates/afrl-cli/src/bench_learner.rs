@@ -26,11 +26,7 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
         _ => None,
     };
     // The default G1 observation (no height scan), as the benchmark's sizes are.
-    let symmetry = sym.map(|s| {
-        let m = afrl_sim::symmetry::Mirror::for_config(&afrl_sim::EnvConfig::default());
-        let map = |p: afrl_sim::symmetry::SignedPermutation| afrl_ppo::SignedMap { index: p.index, sign: p.sign };
-        (s, afrl_ppo::MirrorMaps { obs: map(m.actor_obs), critic_obs: map(m.critic_obs), actions: map(m.actions) })
-    });
+    let symmetry = sym.map(|s| (s, crate::g1_task::mirror_maps(&afrl_sim::EnvConfig::default())));
     let dims = afrl_ppo::params::Dims { num_obs: afrl_sim::NUM_OBS, num_critic_obs: afrl_sim::NUM_CRITIC_OBS, num_actions: afrl_sim::NUM_ACTIONS };
     let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, symmetry))?;
     if a.json {

@@ -70,9 +70,7 @@ impl afrl_ppo::VecEnv for G1Task {
     }
 
     fn mirror(&self) -> Option<afrl_ppo::MirrorMaps> {
-        let m = afrl_sim::symmetry::Mirror::for_config(self.env.config());
-        let map = |p: afrl_sim::symmetry::SignedPermutation| afrl_ppo::SignedMap { index: p.index, sign: p.sign };
-        Some(afrl_ppo::MirrorMaps { obs: map(m.actor_obs), critic_obs: map(m.critic_obs), actions: map(m.actions) })
+        Some(mirror_maps(self.env.config()))
     }
 
     fn reset(&mut self) -> afrl_ppo::Observations {
@@ -209,4 +207,12 @@ mod level_tests {
         let got = mean_by_kind(&[0, 4, 2, 9, 1], &[0, 1, 2, 1, 0], &grid);
         assert_eq!(got, vec![("stairs".to_string(), 1.0), ("flat".to_string(), 6.5)]);
     }
+}
+
+/// The G1's left-right mirror maps for an env config (its observation layout), as the learner
+/// takes them.
+pub fn mirror_maps(cfg: &afrl_sim::EnvConfig) -> afrl_ppo::MirrorMaps {
+    let m = afrl_sim::symmetry::Mirror::for_config(cfg);
+    let map = |p: afrl_sim::symmetry::SignedPermutation| afrl_ppo::SignedMap { index: p.index, sign: p.sign };
+    afrl_ppo::MirrorMaps { obs: map(m.actor_obs), critic_obs: map(m.critic_obs), actions: map(m.actions) }
 }

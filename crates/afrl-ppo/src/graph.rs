@@ -237,6 +237,7 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
 
     // The mirror loss (rsl_rl's): the actor's mean on the mirrored history against the mirror
     // of its mean on the original, the latter held fixed, so only the mirrored pass learns.
+    let mu_vec = to_vec(mu.clone().detach());
     let mirror = mb.action_map.as_ref().map(|map| {
         let mu_m_all = if g.lstm_impl == LstmImpl::Fused {
             g.fused_one(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a)
@@ -244,7 +245,7 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
             let x = tensor2(dev, &mb.mirror_obs, rows_total, d.num_obs);
             g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq))
         };
-        let target = mirror_rows(map, &to_vec(mu.clone().detach()));
+        let target = mirror_rows(map, &mu_vec);
         (mu_m_all.select(0, rows) - tensor2(dev, &target, n, d.num_actions)).square().mean()
     });
 
@@ -288,7 +289,7 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
         value: to_vec(value_loss.detach())[0],
         entropy: to_vec(entropy.detach())[0],
         mirror: mirror.map(|m| to_vec(m.detach())[0]),
-        mu: to_vec(mu.detach()),
+        mu: mu_vec,
         sigma: to_vec(std.detach()),
     }
 }

@@ -58,7 +58,7 @@ fn check_mirror_target_fixed(arch: Arch, imp: LstmImpl) {
     let grads = g.gradients(&spec, &loss.total);
     // The frozen target: the mirror of the mean at `params`.
     let maps = tiny_maps();
-    let target: Vec<f32> = loss.mu.chunks(2).flat_map(|m| [maps.actions.sign[0] * m[maps.actions.index[0]], maps.actions.sign[1] * m[maps.actions.index[1]]]).collect();
+    let target = afrl_ppo::mirror::mirror_rows(&maps.actions, &loss.mu);
     let loss_at = |p: &[f32]| -> f64 {
         let g = Graph::with_lstm(&spec, p, &plain, false, imp);
         let base = afrl_ppo::graph::to_vec(ppo_loss(&g, &spec, &plain_mb, &cfg).total)[0] as f64;
