@@ -405,6 +405,7 @@ fn evaluate_all(file: &AblationFile, plans: &[Plan], root: &Path) -> Result<BTre
                             Conditions::Randomized => ConditionSet::Randomized,
                         },
                         config: policy_cfg.clone().filter(|c| c.is_file()),
+                        stairs: None,
                         threads: 0,
                     };
                     let r = cache.get_or_evaluate(&key, &spec, &format!("{} seed {seed} on {terrain}", p.name))?;

@@ -43,6 +43,10 @@ pub struct BenchEnvArgs {
     /// sides simulate walking robots as training does rather than robots that tip and lie.
     #[arg(long)]
     policy: Option<PathBuf>,
+    /// With `--policy`: also step the terrain with its stairs as solid slabs with vertical
+    /// risers (`terrain.stairs = "boxes"`), alternating with the other two.
+    #[arg(long)]
+    boxes: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -90,14 +94,21 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
     flat.terrain.spec = "plane".into();
     let mut rough = cfg.clone();
     rough.terrain.spec = terrain.to_string();
-    for c in [&mut flat, &mut rough] {
+    rough.terrain.stairs = afrl_sim::ground::StairsGeometry::Heightfield;
+    let mut slabs = rough.clone();
+    slabs.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
+    for c in [&mut flat, &mut rough, &mut slabs] {
         crate::play::fit_height_scan(c, &actor);
         crate::play::check_actor(c, &actor, &policy.display().to_string())?;
         c.validate()?;
     }
-    let (mut f, mut t, mut f_cpu, mut t_cpu) = (vec![], vec![], vec![], vec![]);
+    let (mut f, mut t, mut f_cpu, mut t_cpu, mut b, mut b_cpu) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     for _ in 0..a.reps.max(1) {
-        for (c, wall, cpu) in [(&flat, &mut f, &mut f_cpu), (&rough, &mut t, &mut t_cpu)] {
+        let mut sides = vec![(&flat, &mut f, &mut f_cpu), (&rough, &mut t, &mut t_cpu)];
+        if a.boxes {
+            sides.push((&slabs, &mut b, &mut b_cpu));
+        }
+        for (c, wall, cpu) in sides {
             let mut p = afrl_policy::BatchPolicy::new(actor.clone(), a.robots);
             let mut act = |env: &afrl_sim::VecEnv, out: &mut [f32]| {
                 p.reset(env.dones());
@@ -108,7 +119,7 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
             cpu.push(u);
         }
     }
-    Ok(serde_json::json!({
+    let mut v = serde_json::json!({
         "policy": policy.display().to_string(),
         "flat_transitions_per_s": f,
         "terrain_transitions_per_s": t,
@@ -116,7 +127,15 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
         "flat_transitions_per_cpu_s": f_cpu,
         "terrain_transitions_per_cpu_s": t_cpu,
         "terrain_over_flat_cpu": mean(&t_cpu) / mean(&f_cpu),
-    }))
+    });
+    if a.boxes {
+        v["boxes_transitions_per_s"] = b.clone().into();
+        v["boxes_over_flat"] = (mean(&b) / mean(&f)).into();
+        v["boxes_over_heightfield"] = (mean(&b) / mean(&t)).into();
+        v["boxes_transitions_per_cpu_s"] = b_cpu.clone().into();
+        v["boxes_over_flat_cpu"] = (mean(&b_cpu) / mean(&f_cpu)).into();
+    }
+    Ok(v)
 }
 
 pub fn run(a: BenchEnvArgs) -> Result<()> {
@@ -140,6 +159,7 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
     };
     let driven = match (&a.policy, &a.terrain) {
         (Some(_), None) => anyhow::bail!("--policy compares flat ground with a terrain: give --terrain SPEC too"),
+        (None, _) if a.boxes => anyhow::bail!("--boxes adds a side to --policy's comparison: give --terrain SPEC --policy P too"),
         (Some(p), Some(spec)) => Some(compare_driven(&cfg, spec, p, &a)?),
         _ => None,
     };
@@ -181,6 +201,13 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
                 "driven by {}: {spec} {:.2} x flat in wall time, {:.2} x in CPU time (flat {}, terrain {} transitions/s)",
                 d["policy"], d["terrain_over_flat"].as_f64().unwrap_or(f64::NAN), d["terrain_over_flat_cpu"].as_f64().unwrap_or(f64::NAN), d["flat_transitions_per_s"], d["terrain_transitions_per_s"]
             );
+            if let Some(x) = d["boxes_over_flat"].as_f64() {
+                println!(
+                    "  {spec} with stairs as slabs: {x:.2} x flat, {:.2} x the heightfield stairs ({} transitions/s)",
+                    d["boxes_over_heightfield"].as_f64().unwrap_or(f64::NAN),
+                    d["boxes_transitions_per_s"]
+                );
+            }
         }
         println!(
             "{} robots, {} threads, dt {} x {}: env {:.0} transitions/s, bare MuJoCo {:.0} transitions/s ({:.0} physics steps/s), ratio {:.3}",

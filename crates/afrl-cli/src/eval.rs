@@ -43,6 +43,10 @@ pub struct EvalArgs {
     /// Env config (TOML) to start from (its randomization is what `randomized` keeps).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Stairs as `heightfield` ramps or as solid `boxes` with vertical risers; default: the
+    /// config's (`terrain.stairs`, heightfield).
+    #[arg(long, value_parser = play::parse_stairs)]
+    stairs: Option<afrl_sim::ground::StairsGeometry>,
     /// Worker threads (0 = all logical CPUs).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -125,6 +129,8 @@ pub struct EvalSpec {
     pub seconds: f64,
     pub conditions: ConditionSet,
     pub config: Option<PathBuf>,
+    /// Overrides the config's `terrain.stairs`.
+    pub stairs: Option<afrl_sim::ground::StairsGeometry>,
     pub threads: usize,
 }
 
@@ -138,7 +144,10 @@ pub fn evaluate(a: &EvalSpec) -> Result<serde_json::Value> {
         ConditionSet::Nominal => Conditions { randomize: false, noise: false, reset_noise: true },
         ConditionSet::Randomized => Conditions { randomize: true, noise: true, reset_noise: true },
     };
-    let (cfg, actor) = play::prepare(a.config.as_deref(), &a.policy, conditions, Some(&a.terrain), cmd, a.seconds, a.robots, None, None, a.threads)?;
+    let (mut cfg, actor) = play::prepare(a.config.as_deref(), &a.policy, conditions, Some(&a.terrain), cmd, a.seconds, a.robots, None, None, a.threads)?;
+    if let Some(s) = a.stairs {
+        cfg.terrain.stairs = s;
+    }
     let commanded = cmd[0].hypot(cmd[1]) * a.seconds;
     let steps_total = reachable_steps(&cfg);
     let mut trials = Vec::new();
@@ -187,6 +196,7 @@ pub fn evaluate(a: &EvalSpec) -> Result<serde_json::Value> {
         "seconds": a.seconds,
         "command": cmd,
         "conditions": a.conditions,
+        "stairs": cfg.terrain.stairs,
         "criterion": { "min_base_height_m": cfg.evaluation.min_base_height, "max_tilt_rad": cfg.evaluation.max_tilt },
         "traversal": if play::stairs_step_height(&a.terrain).is_some() { format!("no fall and >= half of the {steps_total} reachable steps") } else { format!("no fall and >= {:.2} m covered", 0.5 * commanded) },
         "success_rate_mean": sm,
@@ -211,6 +221,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         seconds: a.seconds,
         conditions: a.conditions,
         config: a.config.clone(),
+        stairs: a.stairs,
         threads: a.threads,
     };
     let report = evaluate(&spec)?;

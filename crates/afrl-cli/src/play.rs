@@ -41,6 +41,10 @@ pub struct PlayArgs {
     /// Terrain spec (flat, stairs:0.15, stairs-down:0.10, slope:0.3, ...); default: the config's (a plane).
     #[arg(long)]
     terrain: Option<String>,
+    /// Stairs as `heightfield` ramps or as solid `boxes` with vertical risers; default: the
+    /// config's (`terrain.stairs`, heightfield).
+    #[arg(long, value_parser = parse_stairs)]
+    stairs: Option<afrl_sim::ground::StairsGeometry>,
     /// Worker threads (0 = all logical CPUs).
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -212,10 +216,22 @@ pub fn check_actor(cfg: &afrl_sim::EnvConfig, actor: &afrl_policy::Actor, origin
     Ok(())
 }
 
+/// `--stairs`: `heightfield` or `boxes`.
+pub fn parse_stairs(s: &str) -> Result<afrl_sim::ground::StairsGeometry, String> {
+    match s {
+        "heightfield" => Ok(afrl_sim::ground::StairsGeometry::Heightfield),
+        "boxes" => Ok(afrl_sim::ground::StairsGeometry::Boxes),
+        other => Err(format!("`{other}`: stairs are `heightfield` (ramps one sample wide) or `boxes` (solid slabs, vertical risers)")),
+    }
+}
+
 pub fn run(a: PlayArgs) -> Result<()> {
     let cmd = parse_cmd(&a.cmd)?;
     let conditions = Conditions { randomize: a.randomize, noise: a.noise, reset_noise: a.reset_noise };
-    let (cfg, actor) = prepare(a.config.as_deref(), &a.policy, conditions, a.terrain.as_deref(), cmd, a.seconds, a.robots, a.sim_dt, a.decimation, a.threads)?;
+    let (mut cfg, actor) = prepare(a.config.as_deref(), &a.policy, conditions, a.terrain.as_deref(), cmd, a.seconds, a.robots, a.sim_dt, a.decimation, a.threads)?;
+    if let Some(s) = a.stairs {
+        cfg.terrain.stairs = s;
+    }
     let report = match &a.trace {
         None => evaluate(cfg, actor, a.robots, a.seconds, cmd, a.seed)?,
         Some(path) => {

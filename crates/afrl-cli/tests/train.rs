@@ -480,7 +480,15 @@ fn checkpoints_of_an_earlier_version_resume_exactly() {
         assert!(added.iter().all(|k| k.starts_with("Episode/terrain_level/") || k.starts_with("Episode/fall_rate/")), "{name}: new scalars {added:?}");
         let mut logged_then = now[1].clone();
         logged_then.retain(|k, _| then[1].contains_key(k));
-        assert_eq!(logged_then, then[1], "{name}: iteration 2 after the resume equals the original run's");
+        assert_eq!(logged_then.keys().collect::<Vec<_>>(), then[1].keys().collect::<Vec<_>>(), "{name}");
+        // The fixtures were written on another VM. Resumed on an AMD EPYC VM with AVX2, the
+        // run's numbers agreed with them to 2e-7 relative, not bit for bit (the floating-point
+        // kernels round differently there), so they are compared to 1e-5 relative. Bit-for-bit
+        // resumption on one machine is `resume_continues_exactly_where_the_run_stopped`.
+        for (k, v) in &logged_then {
+            let (a, b) = (v.as_f64().unwrap(), then[1][k].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-5 * a.abs().max(b.abs()) + 1e-12, "{name}: {k} at iteration 2 after the resume is {a}, the original run's {b}");
+        }
     }
 }
 

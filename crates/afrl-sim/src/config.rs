@@ -343,6 +343,9 @@ pub struct TerrainSetup {
     pub generator: afrl_terrain::TerrainConfig,
     /// Side of the heightfield window each robot carries (m).
     pub window_size: f64,
+    /// Stairs tiles as heightfield ramps (`heightfield`) or as solid slabs with vertical risers
+    /// (`boxes`).
+    pub stairs: crate::ground::StairsGeometry,
     pub curriculum: CurriculumMode,
     /// Robots start on rows 0..=max_init_level (game curriculum).
     pub max_init_level: usize,
@@ -359,6 +362,7 @@ impl Default for TerrainSetup {
             spec: "plane".into(),
             generator: afrl_terrain::TerrainConfig::default(),
             window_size: 12.0,
+            stairs: crate::ground::StairsGeometry::Heightfield,
             curriculum: CurriculumMode::Game,
             max_init_level: 5,
             spawn_xy_noise: 1.0,

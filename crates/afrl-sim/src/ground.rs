@@ -12,8 +12,16 @@
 //! robot walked out of that compiled box ([-6, 6]^2 m around the origin for a 12 m window) its
 //! contacts were culled and it fell through the ground (issue 8). A mocap body's bounding
 //! volumes are recomputed from its pose every step, so a moved window collides everywhere.
+//!
+//! With `terrain.stairs = "boxes"` the stairs tiles are solid slabs with vertical risers
+//! (`afrl_terrain::solid`) instead of heightfield ramps. A robot carries a fixed number of box
+//! geoms, each on a mocap body of its own, and places the slabs within `SLAB_REACH` of a grid
+//! sample near it on them (unused boxes wait far below the ground); they are placed again when
+//! the robot walks `SLAB_RECENTRE` away from that sample. The heightfield under the slabs is
+//! lowered to each tile's floor.
 
 use crate::mj;
+use afrl_terrain::solid::SolidStairs;
 use afrl_terrain::Terrain;
 use mujoco_rs::prelude::MjModel;
 
@@ -21,6 +29,26 @@ use mujoco_rs::prelude::MjModel;
 pub const TERRAIN_BODY: &str = "terrain_window";
 /// Geom group of the ground (plane or heightfield) and nothing else, so rays can see only it.
 pub const GROUND_GROUP: usize = 2;
+/// Prefix of the names of the mocap bodies (and their box geoms) that carry stair slabs.
+pub const SLAB_BODY: &str = "stair_slab";
+/// Half side of the square around a robot's slab centre whose slabs it carries (m). The robot
+/// stays within `SLAB_RECENTRE` of the centre and its feet within 0.6 m of its base, so every
+/// slab a foot or knee can touch is there.
+pub const SLAB_REACH: f64 = 2.0;
+/// Distance along x or y from the slab centre at which a robot's slabs are placed again (m).
+pub const SLAB_RECENTRE: f64 = 1.0;
+
+/// How stairs tiles meet the robot's feet.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StairsGeometry {
+    /// In the heightfield: each riser is a ramp one sample wide (legged_gym's trimesh has the
+    /// same ramps at its horizontal scale).
+    #[default]
+    Heightfield,
+    /// Solid box slabs with vertical risers, as real stairs and `afrl sim2sim`'s box stairs.
+    Boxes,
+}
 
 pub struct Ground {
     pub terrain: Option<Terrain>,
@@ -30,6 +58,10 @@ pub struct Ground {
     pub zmin: f64,
     /// Height range the normalized heightfield data spans.
     pub elevation: f64,
+    /// The stairs as slabs (`StairsGeometry::Boxes` on a terrain with stairs tiles).
+    pub slabs: Option<SolidStairs>,
+    /// Box geoms each robot carries for the slabs: the most that are ever within reach.
+    pub slab_slots: usize,
 }
 
 /// Where a robot's window is: the grid sample at its centre.
@@ -41,13 +73,18 @@ pub struct Window {
 
 impl Ground {
     pub fn plane() -> Self {
-        Self { terrain: None, window: 0, zmin: 0.0, elevation: 0.0 }
+        Self { terrain: None, window: 0, zmin: 0.0, elevation: 0.0, slabs: None, slab_slots: 0 }
     }
 
-    pub fn new(terrain: Terrain, window_size_m: f64) -> Self {
+    pub fn new(terrain: Terrain, window_size_m: f64, stairs: StairsGeometry) -> Self {
         let half = ((window_size_m / 2.0) / terrain.h).round().max(2.0) as usize;
         let (lo, hi) = terrain.min_max();
-        Self { window: 2 * half + 1, zmin: lo as f64, elevation: ((hi - lo) as f64).max(0.01), terrain: Some(terrain) }
+        let slabs = match stairs {
+            StairsGeometry::Heightfield => None,
+            StairsGeometry::Boxes => Some(SolidStairs::new(&terrain)).filter(|s| !s.boxes.is_empty()),
+        };
+        let slab_slots = slabs.as_ref().map_or(0, |s| s.most_near(&terrain, SLAB_REACH));
+        Self { window: 2 * half + 1, zmin: lo as f64, elevation: ((hi - lo) as f64).max(0.01), terrain: Some(terrain), slabs, slab_slots }
     }
 
     /// MJCF `<asset>` content and world geom for this ground.
@@ -60,14 +97,15 @@ impl Ground {
             ),
             Some(t) => {
                 let r = (self.window - 1) as f64 * t.h / 2.0;
-                (
-                    format!(r#"<hfield name="terrain" nrow="{w}" ncol="{w}" size="{r} {r} {e} 0.1"/>"#, w = self.window, e = self.elevation),
-                    format!(
-                        r#"<body name="{TERRAIN_BODY}" mocap="true" pos="0 0 {z}"><geom name="terrain" type="hfield" hfield="terrain" group="{GROUND_GROUP}" friction="{f} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.6 0.65 0.6 1"/></body>"#,
-                        z = self.zmin,
-                        f = t.friction
-                    ),
-                )
+                let mut world = format!(
+                    r#"<body name="{TERRAIN_BODY}" mocap="true" pos="0 0 {z}"><geom name="terrain" type="hfield" hfield="terrain" group="{GROUND_GROUP}" friction="{f} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.6 0.65 0.6 1"/></body>"#,
+                    z = self.zmin,
+                    f = t.friction
+                );
+                for k in 0..self.slab_slots {
+                    world.push_str(&slab_body_mjcf(k, self.parked(k, [0.0, 0.0]), [0.01; 3], t.friction));
+                }
+                (format!(r#"<hfield name="terrain" nrow="{w}" ncol="{w}" size="{r} {r} {e} 0.1"/>"#, w = self.window, e = self.elevation), world)
             }
         }
     }
@@ -128,13 +166,14 @@ impl Ground {
         let n = self.window;
         let half = (n / 2) as isize;
         let (zmin, e) = (self.zmin as f32, self.elevation as f32);
+        let heights = self.slabs.as_ref().map_or(&t.heights, |s| &s.floor);
         {
             let data = mj::hfield_data_mut(model);
             for r in 0..n {
                 let j = w.cj as isize - half + r as isize;
                 for c in 0..n {
                     let i = w.ci as isize - half + c as isize;
-                    let h = if i >= 0 && j >= 0 && (i as usize) < t.nx && (j as usize) < t.ny { t.heights[j as usize * t.nx + i as usize] } else { zmin };
+                    let h = if i >= 0 && j >= 0 && (i as usize) < t.nx && (j as usize) < t.ny { heights[j as usize * t.nx + i as usize] } else { zmin };
                     data[r * n + c] = ((h - zmin) / e).clamp(0.0, 1.0);
                 }
             }
@@ -145,6 +184,91 @@ impl Ground {
         mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
         mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
         mj::geom_xpos_mut(data)[3 * window.geom..3 * window.geom + 3].copy_from_slice(&p);
+    }
+
+    /// Where an unused slab box waits: far below the lowest ground, each at its own depth so
+    /// that the broad phase finds no pairs among them.
+    fn parked(&self, k: usize, centre: [f64; 2]) -> [f64; 3] {
+        [centre[0], centre[1], self.zmin - 10.0 - k as f64]
+    }
+
+    /// True when a robot at (x, y) has walked far enough from its slab centre `w` that its slabs
+    /// must be placed again.
+    pub fn needs_new_slabs(&self, w: Window, x: f64, y: f64) -> bool {
+        let Some([cx, cy]) = self.window_centre(w) else { return false };
+        self.slabs.is_some() && ((x - cx).abs() > SLAB_RECENTRE || (y - cy).abs() > SLAB_RECENTRE)
+    }
+
+    /// Places the slabs within `SLAB_REACH` of the grid sample `w` on a robot's box geoms, and
+    /// parks the rest. A box's size, bounding sphere and bounding boxes are written with its
+    /// pose: MuJoCo's broad and mid phase read them from the model.
+    pub fn write_slabs(&self, data: &mut mj::Data, slots: &SlabSlots, w: Window) {
+        let (Some(solid), Some(centre)) = (&self.slabs, self.window_centre(w)) else { return };
+        let near: Vec<_> = solid.near(centre[0], centre[1], SLAB_REACH).collect();
+        assert!(near.len() <= slots.body.len(), "{} slabs within reach of ({:.2}, {:.2}), {} boxes: Ground::new counts too few", near.len(), centre[0], centre[1], slots.body.len());
+        let model: &mut MjModel = unsafe { data.model_mut() };
+        let mut poses = Vec::with_capacity(slots.body.len());
+        for k in 0..slots.body.len() {
+            let (pos, half) = match near.get(k) {
+                Some(b) => (b.centre, b.half),
+                None => (self.parked(k, centre), [0.01; 3]),
+            };
+            let (g, b) = (slots.geom[k], slots.body[k]);
+            let aabb = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
+            model.geom_size_mut()[g] = half;
+            model.geom_aabb_mut()[g] = aabb;
+            model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
+            for &node in &slots.bvh[k] {
+                model.bvh_aabb_mut()[node] = aabb;
+            }
+            mj::body_pos_mut(model)[3 * b..3 * b + 3].copy_from_slice(&pos);
+            poses.push(pos);
+        }
+        for (k, pos) in poses.iter().enumerate() {
+            mj::mocap_pos_mut(data)[3 * slots.mocap[k]..3 * slots.mocap[k] + 3].copy_from_slice(pos);
+            mj::xpos_mut(data)[3 * slots.body[k]..3 * slots.body[k] + 3].copy_from_slice(pos);
+            mj::geom_xpos_mut(data)[3 * slots.geom[k]..3 * slots.geom[k] + 3].copy_from_slice(pos);
+        }
+    }
+}
+
+/// MJCF of slab box `k`: a mocap body holding the box and a point that collides with nothing.
+/// The point makes the body a two-geom body, so that MuJoCo tests the box's oriented bounding box
+/// against each robot geom before the exact test; for a pair of one-geom bodies (most robot
+/// links) it would call the exact capsule-box test for every pair whose bounding spheres meet,
+/// and a 3 m slab's sphere meets the whole leg. The inertial frame is pinned to the body frame
+/// so that the box's bounding volumes are its half sizes around the body's origin.
+pub fn slab_body_mjcf(k: usize, pos: [f64; 3], half: [f64; 3], friction: f64) -> String {
+    format!(
+        r#"<body name="{SLAB_BODY}{k}" mocap="true" pos="{} {} {}"><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/><geom name="{SLAB_BODY}{k}" type="box" size="{} {} {}" group="{GROUND_GROUP}" friction="{friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" rgba="0.62 0.6 0.55 1"/><geom type="sphere" size="0.001" contype="0" conaffinity="0" group="5" mass="0"/></body>"#,
+        pos[0], pos[1], pos[2], half[0], half[1], half[2]
+    )
+}
+
+/// The box geoms of a robot's model that carry stair slabs, per box: body, mocap index, geom,
+/// and the body's bounding-volume nodes that hold the box (the root and the box's leaf).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SlabSlots {
+    pub body: Vec<usize>,
+    pub mocap: Vec<usize>,
+    pub geom: Vec<usize>,
+    pub bvh: Vec<Vec<usize>>,
+}
+
+impl SlabSlots {
+    /// The slab boxes of a compiled model, or None when it has none.
+    pub fn find(m: &MjModel) -> Option<Self> {
+        let mv = mj::ModelView(m);
+        let mut s = Self { body: Vec::new(), mocap: Vec::new(), geom: Vec::new(), bvh: Vec::new() };
+        while let Ok(body) = mj::name2id(m, mj::OBJ_BODY, &format!("{SLAB_BODY}{}", s.body.len())) {
+            let geom = mj::name2id(m, mj::OBJ_GEOM, &format!("{SLAB_BODY}{}", s.body.len())).expect("each slab body has its box geom");
+            s.mocap.push(mv.body_mocapid()[body] as usize);
+            let (adr, num) = (m.body_bvhadr()[body] as usize, m.body_bvhnum()[body] as usize);
+            s.bvh.push((adr..adr + num).filter(|&n| m.bvh_nodeid()[n] < 0 || m.bvh_nodeid()[n] as usize == geom).collect());
+            s.body.push(body);
+            s.geom.push(geom);
+        }
+        (!s.body.is_empty()).then_some(s)
     }
 }
 

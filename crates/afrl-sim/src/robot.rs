@@ -2,7 +2,7 @@
 //! policy steps (commands, previous action, gait clock, air time, episode sums, RNG).
 
 use crate::config::{CurriculumMode, EnvConfig, TerminationRule};
-use crate::ground::{Ground, Window, WindowBody};
+use crate::ground::{Ground, SlabSlots, Window, WindowBody};
 use crate::math::{self, Quat};
 use crate::mj::{self, Data, RobotModel};
 use crate::model::{DEFAULT_POSE, NUM_DOF};
@@ -54,12 +54,14 @@ pub struct Layout {
     pub feet: [usize; 2],
     pub termination_bodies: Vec<usize>,
     pub penalized_bodies: Vec<usize>,
-    /// Body of each geom, with the ground's bodies (world, terrain window) written as 0.
+    /// Body of each geom, with the ground's bodies (world, terrain window, slabs) written as 0.
     pub geom_body: Vec<usize>,
     pub nbody: usize,
     pub soft_limits: [[f64; 2]; NUM_DOF],
     /// The heightfield window, when the ground is a terrain.
     pub terrain_window: Option<WindowBody>,
+    /// The box geoms that carry stair slabs (`terrain.stairs = "boxes"`).
+    pub slab_slots: Option<SlabSlots>,
 }
 
 impl Layout {
@@ -67,6 +69,8 @@ impl Layout {
         use crate::model::*;
         let mv = mj::ModelView(m);
         let window = WindowBody::find(m);
+        let slab_slots = SlabSlots::find(m);
+        let ground_body = |b: usize| Some(b) == window.map(|w| w.body) || slab_slots.as_ref().is_some_and(|s| s.body.contains(&b));
         let mut qadr = [0; NUM_DOF];
         let mut vadr = [0; NUM_DOF];
         let mut soft_limits = [[0.0; 2]; NUM_DOF];
@@ -90,10 +94,11 @@ impl Layout {
             feet: [body(FOOT_BODIES[0])?, body(FOOT_BODIES[1])?],
             termination_bodies: TERMINATION_BODIES.iter().map(|n| body(n)).collect::<Result<_, _>>()?,
             penalized_bodies: penalized,
-            geom_body: mv.geom_bodyid().iter().map(|&b| if Some(b as usize) == window.map(|w| w.body) { 0 } else { b as usize }).collect(),
+            geom_body: mv.geom_bodyid().iter().map(|&b| if ground_body(b as usize) { 0 } else { b as usize }).collect(),
             nbody: mv.body_mass().len(),
             soft_limits,
             terrain_window: window,
+            slab_slots,
         })
     }
 }
@@ -213,6 +218,10 @@ pub struct RobotState {
     pub level: usize,
     pub col: usize,
     window: Window,
+    /// The grid sample whose surrounding slabs the robot's box geoms carry (boxes stairs only;
+    /// absent in snapshots written before they existed).
+    #[serde(default)]
+    slabs: Window,
     /// This robot's own reward scales (e.g. the terrain controller's, from the tile it is on);
     /// None: the task's scales. (Absent in snapshots written before they existed.)
     #[serde(default)]
@@ -305,6 +314,7 @@ impl Robot {
             level,
             col,
             window: Window::default(),
+            slabs: Window::default(),
             own_scales: None,
         };
         let mut r = Self {
@@ -351,6 +361,9 @@ impl Robot {
         }
         if let Some(g) = &layout.terrain_window {
             ground.write_window(&mut self.data, g, s.state.window);
+        }
+        if let Some(slots) = &layout.slab_slots {
+            ground.write_slabs(&mut self.data, slots, s.state.slabs);
         }
         mj::reset(&mut self.data);
         self.data.set_state(&s.mujoco_state, INTEGRATION_STATE).map_err(|e| format!("robot {}: {e}", self.index))?;
@@ -399,6 +412,10 @@ impl Robot {
         if let Some(g) = &layout.terrain_window {
             self.state.window = ctx.ground.window_for(self.state.origin[0], self.state.origin[1]);
             ctx.ground.write_window(&mut self.data, g, self.state.window);
+        }
+        if let Some(slots) = &layout.slab_slots {
+            self.state.slabs = ctx.ground.window_for(self.state.origin[0], self.state.origin[1]);
+            ctx.ground.write_slabs(&mut self.data, slots, self.state.slabs);
         }
         mj::reset(&mut self.data);
         let init = &cfg.init;
@@ -703,6 +720,12 @@ impl Robot {
                 if ctx.ground.needs_recentre(self.state.window, base.pos[0], base.pos[1], 3.0) {
                     self.state.window = ctx.ground.window_for(base.pos[0], base.pos[1]);
                     ctx.ground.write_window(&mut self.data, g, self.state.window);
+                }
+            }
+            if let Some(slots) = &ctx.layout.slab_slots {
+                if ctx.ground.needs_new_slabs(self.state.slabs, base.pos[0], base.pos[1]) {
+                    self.state.slabs = ctx.ground.window_for(base.pos[0], base.pos[1]);
+                    ctx.ground.write_slabs(&mut self.data, slots, self.state.slabs);
                 }
             }
             self.write_obs(ctx, base, obs, critic_obs);

@@ -4,6 +4,7 @@
 //! [`Terrain`] into a MuJoCo heightfield.
 
 pub mod boxes;
+pub mod solid;
 pub mod spec;
 mod tiles;
 
