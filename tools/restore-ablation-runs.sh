@@ -3,17 +3,22 @@
 # so that `afrl ablate --report-only` on a fresh checkout (where `runs/` is empty) reports every
 # seed, not only the ones trained on this machine:
 #
-#   tools/restore-ablation-runs.sh docs/results/ablation-fork runs/ablation-fork [PHASE] [ITERATIONS]
+#   tools/restore-ablation-runs.sh [--reuse-evals] docs/results/ablation-fork runs/ablation-fork [PHASE] [ITERATIONS]
 #
 # For each committed VARIANT/seedS (config.toml, policy.safetensors, scalars.jsonl.gz, eval.json)
 # it writes RUN_ROOT/VARIANT/seedS/PHASE/{config.toml, scalars.jsonl,
 # checkpoints/model_ITERATIONS.safetensors}. The committed policy is the exported actor, which is
-# all that evaluation reads; its file differs from the training checkpoint, so the evaluation cache
-# does not match and `--report-only` evaluates these seeds again (a check that the committed
-# numbers reproduce). Existing run directories are left alone.
+# all that evaluation reads. Its file differs from the training checkpoint, so the evaluation
+# cache does not match it and `--report-only` evaluates these seeds again: a check that the
+# committed numbers reproduce. With --reuse-evals the committed evaluations are carried over
+# instead, re-keyed to the restored files (the cache keys end in a hash of the policy and config
+# files). Session 10 checked that the exported actor gives the checkpoint's evaluation bit for
+# bit (fixed seed 1, stairs:0.1, 50 x 2 x 20 s). Existing run directories are left alone.
 set -euo pipefail
-docs=${1:?usage: $0 DOCS_DIR RUN_ROOT [PHASE] [ITERATIONS]}
-root=${2:?usage: $0 DOCS_DIR RUN_ROOT [PHASE] [ITERATIONS]}
+reuse=0
+if [ "${1:-}" = "--reuse-evals" ]; then reuse=1; shift; fi
+docs=${1:?usage: $0 [--reuse-evals] DOCS_DIR RUN_ROOT [PHASE] [ITERATIONS]}
+root=${2:?usage: $0 [--reuse-evals] DOCS_DIR RUN_ROOT [PHASE] [ITERATIONS]}
 phase=${3:-fork}
 iterations=${4:-500}
 restored=0
@@ -32,6 +37,23 @@ for seed_dir in "$docs"/*/seed*; do
   cp "$seed_dir/policy.safetensors" "$dest/checkpoints/model_$iterations.safetensors"
   cp "$seed_dir/policy.safetensors" "$dest/policy.safetensors"
   [ -f "$seed_dir/train.log.gz" ] && zcat "$seed_dir/train.log.gz" > "$root/$variant/$seed/train.log"
+  if [ $reuse = 1 ] && [ -f "$seed_dir/eval.json" ]; then
+    # The same fingerprint as afrl's EvalCache: SHA-256 of the policy and the config file, each
+    # followed by a zero byte, first 8 bytes in hex.
+    python3 - "$seed_dir/eval.json" "$dest/checkpoints/model_$iterations.safetensors" "$dest/config.toml" "$root/$variant/$seed/eval.json" <<'PY'
+import hashlib, json, sys
+src, policy, config, out = sys.argv[1:]
+h = hashlib.sha256()
+for p in (policy, config):
+    h.update(open(p, "rb").read())
+    h.update(b"\0")
+fp = h.digest()[:8].hex()
+old = json.load(open(src))
+new = {k.rsplit("|", 1)[0] + "|" + fp: v for k, v in old.items() if k.startswith(policy + "|")}
+json.dump(new, open(out, "w"), indent=1)
+print(f"{out}: {len(new)} of {len(old)} evaluations carried over")
+PY
+  fi
   restored=$((restored + 1))
 done
 echo "restored $restored seed run(s) under $root"

@@ -42,8 +42,8 @@ pub const SLAB_RECENTRE: f64 = 1.0;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StairsGeometry {
-    /// In the heightfield: each riser is a ramp one sample wide (legged_gym's trimesh has the
-    /// same ramps at its horizontal scale).
+    /// In the heightfield: each riser is a ramp one sample wide (legged_gym's trimesh
+    /// conversion makes steep cells vertical; MuJoCo's heightfield cannot).
     #[default]
     Heightfield,
     /// Solid box slabs with vertical risers, as real stairs and `afrl sim2sim`'s box stairs.
