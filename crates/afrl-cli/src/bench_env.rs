@@ -47,6 +47,10 @@ pub struct BenchEnvArgs {
     /// risers (`terrain.stairs = "boxes"`), alternating with the other two.
     #[arg(long)]
     boxes: bool,
+    /// With `--policy`: also step the terrain with each robot's heightfield window sized to the
+    /// heights inside it (`terrain.tight_window = true`), alternating with the others.
+    #[arg(long)]
+    tight_window: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -95,18 +99,25 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
     let mut rough = cfg.clone();
     rough.terrain.spec = terrain.to_string();
     rough.terrain.stairs = afrl_sim::ground::StairsGeometry::Heightfield;
+    rough.terrain.tight_window = false;
     let mut slabs = rough.clone();
     slabs.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
-    for c in [&mut flat, &mut rough, &mut slabs] {
+    let mut tight = rough.clone();
+    tight.terrain.tight_window = true;
+    for c in [&mut flat, &mut rough, &mut slabs, &mut tight] {
         crate::play::fit_height_scan(c, &actor);
         crate::play::check_actor(c, &actor, &policy.display().to_string())?;
         c.validate()?;
     }
     let (mut f, mut t, mut f_cpu, mut t_cpu, mut b, mut b_cpu) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut w, mut w_cpu) = (vec![], vec![]);
     for _ in 0..a.reps.max(1) {
         let mut sides = vec![(&flat, &mut f, &mut f_cpu), (&rough, &mut t, &mut t_cpu)];
         if a.boxes {
             sides.push((&slabs, &mut b, &mut b_cpu));
+        }
+        if a.tight_window {
+            sides.push((&tight, &mut w, &mut w_cpu));
         }
         for (c, wall, cpu) in sides {
             let mut p = afrl_policy::BatchPolicy::new(actor.clone(), a.robots);
@@ -135,6 +146,12 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
         v["boxes_transitions_per_cpu_s"] = b_cpu.clone().into();
         v["boxes_over_flat_cpu"] = (mean(&b_cpu) / mean(&f_cpu)).into();
     }
+    if a.tight_window {
+        v["tight_window_transitions_per_s"] = w.clone().into();
+        v["tight_window_over_flat"] = (mean(&w) / mean(&f)).into();
+        v["tight_window_over_heightfield"] = (mean(&w) / mean(&t)).into();
+        v["tight_window_transitions_per_cpu_s"] = w_cpu.clone().into();
+    }
     Ok(v)
 }
 
@@ -159,7 +176,7 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
     };
     let driven = match (&a.policy, &a.terrain) {
         (Some(_), None) => anyhow::bail!("--policy compares flat ground with a terrain: give --terrain SPEC too"),
-        (None, _) if a.boxes => anyhow::bail!("--boxes adds a side to --policy's comparison: give --terrain SPEC --policy P too"),
+        (None, _) if a.boxes || a.tight_window => anyhow::bail!("--boxes and --tight-window add a side to --policy's comparison: give --terrain SPEC --policy P too"),
         (Some(p), Some(spec)) => Some(compare_driven(&cfg, spec, p, &a)?),
         _ => None,
     };
@@ -201,6 +218,13 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
                 "driven by {}: {spec} {:.2} x flat in wall time, {:.2} x in CPU time (flat {}, terrain {} transitions/s)",
                 d["policy"], d["terrain_over_flat"].as_f64().unwrap_or(f64::NAN), d["terrain_over_flat_cpu"].as_f64().unwrap_or(f64::NAN), d["flat_transitions_per_s"], d["terrain_transitions_per_s"]
             );
+            if let Some(x) = d["tight_window_over_flat"].as_f64() {
+                println!(
+                    "  {spec} with tight windows: {x:.2} x flat, {:.2} x the full-range windows ({} transitions/s)",
+                    d["tight_window_over_heightfield"].as_f64().unwrap_or(f64::NAN),
+                    d["tight_window_transitions_per_s"]
+                );
+            }
             if let Some(x) = d["boxes_over_flat"].as_f64() {
                 println!(
                     "  {spec} with stairs as slabs: {x:.2} x flat, {:.2} x the heightfield stairs ({} transitions/s)",

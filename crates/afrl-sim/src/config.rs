@@ -346,6 +346,9 @@ pub struct TerrainSetup {
     /// Stairs tiles as heightfield ramps (`heightfield`) or as solid slabs with vertical risers
     /// (`boxes`).
     pub stairs: crate::ground::StairsGeometry,
+    /// Size each robot's heightfield window to the heights inside it rather than to the whole
+    /// terrain's range, so MuJoCo's first bounding test discards the geoms above it.
+    pub tight_window: bool,
     pub curriculum: CurriculumMode,
     /// Robots start on rows 0..=max_init_level (game curriculum).
     pub max_init_level: usize,
@@ -363,6 +366,7 @@ impl Default for TerrainSetup {
             generator: afrl_terrain::TerrainConfig::default(),
             window_size: 12.0,
             stairs: crate::ground::StairsGeometry::Heightfield,
+            tight_window: false,
             curriculum: CurriculumMode::Game,
             max_init_level: 5,
             spawn_xy_noise: 1.0,

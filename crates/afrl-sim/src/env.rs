@@ -108,7 +108,7 @@ pub fn build_ground(cfg: &EnvConfig) -> Result<Ground, EnvError> {
     let spec = cfg.terrain.parsed_spec()?;
     Ok(match afrl_terrain::Terrain::from_spec(&spec, &cfg.terrain.generator).map_err(|e| e.within("terrain.generator"))? {
         None => Ground::plane(),
-        Some(t) => Ground::new(t, cfg.terrain.window_size, cfg.terrain.stairs),
+        Some(t) => Ground::new(t, cfg.terrain.window_size, cfg.terrain.stairs).with_tight_window(cfg.terrain.tight_window),
     })
 }
 

@@ -62,6 +62,9 @@ pub struct Ground {
     pub slabs: Option<SolidStairs>,
     /// Box geoms each robot carries for the slabs: the most that are ever within reach.
     pub slab_slots: usize,
+    /// Size each window's heightfield to the heights inside it (`terrain.tight_window`) instead
+    /// of the whole terrain's range.
+    pub tight_window: bool,
 }
 
 /// Where a robot's window is: the grid sample at its centre.
@@ -73,7 +76,7 @@ pub struct Window {
 
 impl Ground {
     pub fn plane() -> Self {
-        Self { terrain: None, window: 0, zmin: 0.0, elevation: 0.0, slabs: None, slab_slots: 0 }
+        Self { terrain: None, window: 0, zmin: 0.0, elevation: 0.0, slabs: None, slab_slots: 0, tight_window: false }
     }
 
     pub fn new(terrain: Terrain, window_size_m: f64, stairs: StairsGeometry) -> Self {
@@ -84,7 +87,17 @@ impl Ground {
             StairsGeometry::Boxes => Some(SolidStairs::new(&terrain)).filter(|s| !s.boxes.is_empty()),
         };
         let slab_slots = slabs.as_ref().map_or(0, |s| s.most_near(&terrain, SLAB_REACH));
-        Self { window: 2 * half + 1, zmin: lo as f64, elevation: ((hi - lo) as f64).max(0.01), terrain: Some(terrain), slabs, slab_slots }
+        Self { window: 2 * half + 1, zmin: lo as f64, elevation: ((hi - lo) as f64).max(0.01), terrain: Some(terrain), slabs, slab_slots, tight_window: false }
+    }
+
+    /// With `tight`, each window's heightfield spans only the heights inside the window. MuJoCo
+    /// first tests a geom's bounding sphere against the heightfield's box, from its base to its
+    /// top; spanning the whole terrain's range (3 m on the default grid), that box holds every
+    /// geom of the robot wherever it stands, and each then costs six support-point evaluations
+    /// and a walk over the cells under it.
+    pub fn with_tight_window(mut self, tight: bool) -> Self {
+        self.tight_window = tight;
+        self
     }
 
     /// MJCF `<asset>` content and world geom for this ground.
@@ -165,21 +178,34 @@ impl Ground {
         let model: &mut MjModel = unsafe { data.model_mut() };
         let n = self.window;
         let half = (n / 2) as isize;
-        let (zmin, e) = (self.zmin as f32, self.elevation as f32);
         let heights = self.slabs.as_ref().map_or(&t.heights, |s| &s.floor);
+        let at = |r: usize, c: usize| {
+            let (j, i) = (w.cj as isize - half + r as isize, w.ci as isize - half + c as isize);
+            if i >= 0 && j >= 0 && (i as usize) < t.nx && (j as usize) < t.ny {
+                heights[j as usize * t.nx + i as usize]
+            } else {
+                self.zmin as f32
+            }
+        };
+        let (zmin, e) = if self.tight_window {
+            let (lo, hi) = (0..n * n).map(|k| at(k / n, k % n)).fold((f32::MAX, f32::MIN), |(a, b), h| (a.min(h), b.max(h)));
+            (lo, (hi - lo).max(0.01))
+        } else {
+            (self.zmin as f32, self.elevation as f32)
+        };
         {
             let data = mj::hfield_data_mut(model);
             for r in 0..n {
-                let j = w.cj as isize - half + r as isize;
                 for c in 0..n {
-                    let i = w.ci as isize - half + c as isize;
-                    let h = if i >= 0 && j >= 0 && (i as usize) < t.nx && (j as usize) < t.ny { heights[j as usize * t.nx + i as usize] } else { zmin };
-                    data[r * n + c] = ((h - zmin) / e).clamp(0.0, 1.0);
+                    data[r * n + c] = ((at(r, c) - zmin) / e).clamp(0.0, 1.0);
                 }
             }
         }
+        if self.tight_window {
+            set_hfield_top(model, window, e as f64);
+        }
         let [cx, cy] = self.window_centre(w).expect("a terrain has window centres");
-        let p = [cx, cy, self.zmin];
+        let p = [cx, cy, zmin as f64];
         mj::body_pos_mut(model)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
         mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
         mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
@@ -230,6 +256,23 @@ impl Ground {
             mj::geom_xpos_mut(data)[3 * slots.geom[k]..3 * slots.geom[k] + 3].copy_from_slice(pos);
         }
     }
+}
+
+/// Sets the top of a window's heightfield (its size z) with the geom size, bounding box and
+/// bounding sphere MuJoCo's compiler derives from it (the heightfield's xy size and base stay).
+fn set_hfield_top(model: &mut MjModel, window: &WindowBody, top: f64) {
+    let g = window.geom;
+    let hid = model.geom_dataid()[g] as usize;
+    // SAFETY: a plain write of one size entry of a heightfield the model has.
+    let size = unsafe { &mut model.hfield_size_mut()[hid] };
+    size[2] = top;
+    let [sx, sy, _, base] = *size;
+    let aabb = [0.0, 0.0, (top - base) / 2.0, sx, sy, (top + base) / 2.0];
+    model.geom_size_mut()[g][2] = (top + 2.0 * base) / 4.0;
+    model.geom_aabb_mut()[g] = aabb;
+    model.geom_rbound_mut()[g] = (sx * sx + sy * sy + top.max(base).powi(2)).sqrt();
+    let adr = model.body_bvhadr()[window.body] as usize;
+    model.bvh_aabb_mut()[adr] = aabb;
 }
 
 /// MJCF of slab box `k`: a mocap body holding the box and a point that collides with nothing.

@@ -254,3 +254,59 @@ fn a_share_of_the_robots_is_that_part_of_the_whole_population() {
     let e = VecEnv::new_share(cfg, total, 6..10, seed).err().unwrap().to_string();
     assert!(e.contains("6..10") && e.contains("population of 8"), "{e}");
 }
+
+/// A tight window (`terrain.tight_window`) carries the terrain's heights exactly, spans only the
+/// heights inside it, and has the bounds MuJoCo's compiler gives a heightfield of its size; a
+/// saved env with it continues bit for bit.
+#[test]
+fn a_tight_window_is_the_terrain_within_its_own_range() {
+    let mut cfg = on("grid");
+    cfg.terrain.curriculum = CurriculumMode::None;
+    cfg.terrain.tight_window = true;
+    let mut loose = cfg.clone();
+    loose.terrain.tight_window = false;
+    // 8 robots: two per column, so some stand on the flat and slope columns.
+    let (env, other) = (VecEnv::new(cfg.clone(), 8, 3).unwrap(), VecEnv::new(loose, 8, 3).unwrap());
+    let t = env.ground().terrain.as_ref().unwrap();
+    let (lo, hi) = t.min_max();
+    let mut tighter = 0;
+    for r in 0..8 {
+        let m = env.robot_data(r).model();
+        let g = afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_GEOM, "terrain").unwrap();
+        let size = m.hfield_size()[0];
+        tighter += (size[2] < 0.5 * (hi - lo) as f64) as usize;
+        let xml = format!(r#"<mujoco><asset><hfield name="terrain" nrow="5" ncol="5" size="{} {} {} {}"/></asset><worldbody><body name="terrain_window" mocap="true"><geom name="terrain" type="hfield" hfield="terrain"/></body></worldbody></mujoco>"#, size[0], size[1], size[2], size[3]);
+        let fresh = afrl_sim::mj::compile(&xml).unwrap();
+        let b = afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_BODY, "terrain_window").unwrap();
+        let close = |a: [f64; 6], b: [f64; 6]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(close(m.geom_aabb()[g], fresh.geom_aabb()[0]), "robot {r}: {:?} against {:?}", m.geom_aabb()[g], fresh.geom_aabb()[0]);
+        assert!((m.geom_rbound()[g] - fresh.geom_rbound()[0]).abs() < 1e-9, "robot {r}");
+        assert!((m.geom_size()[g][2] - fresh.geom_size()[0][2]).abs() < 1e-12, "robot {r}");
+        assert!(close(m.bvh_aabb()[m.body_bvhadr()[b] as usize], fresh.bvh_aabb()[0]), "robot {r}");
+        let o = env.robot_origin(r);
+        for (dx, dy) in [(0.3, 0.2), (1.7, -2.1), (-2.6, 1.4), (3.5, 3.2), (-4.0, -4.5)] {
+            let (x, y) = (o[0] + dx, o[1] + dy);
+            let want = t.height_at(x, y).unwrap();
+            let flat = [-0.06, 0.06].iter().all(|&e| (t.height_at(x + e, y).unwrap() - want).abs() < 1e-9 && (t.height_at(x, y + e).unwrap() - want).abs() < 1e-9);
+            if flat {
+                assert!((env.raycast_ground(r, x, y) - want).abs() < 1e-4, "robot {r} at ({x:.2}, {y:.2})");
+                assert!((env.raycast_ground(r, x, y) - other.raycast_ground(r, x, y)).abs() < 1e-5);
+            }
+        }
+    }
+    assert!(tighter >= 4, "{tighter} of 8 windows span less than half the grid's {} m", hi - lo);
+
+    let a: Vec<f32> = (0..36).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
+    let mut env = VecEnv::new(cfg.clone(), 3, 5).unwrap();
+    for _ in 0..20 {
+        env.step(&a).unwrap();
+    }
+    let snap = env.save_state();
+    let mut other = VecEnv::new(cfg, 3, 6).unwrap();
+    other.load_state(&snap).unwrap();
+    for k in 0..40 {
+        env.step(&a).unwrap();
+        other.step(&a).unwrap();
+        assert_eq!(env.obs(), other.obs(), "step {k}");
+    }
+}

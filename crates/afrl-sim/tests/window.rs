@@ -138,3 +138,31 @@ fn on_the_grids_easiest_row_the_walker_stands_and_walks_as_on_single_tiles() {
     let (_, walking) = walk(cfg, 8, [0.5, 0.0, 0.0], 100);
     assert!(walking.iter().all(|e| e.is_none()), "walking 2 s on the grid's first row: {walking:?}");
 }
+
+/// A window sized to the heights inside it (`terrain.tight_window`) is as invisible: each move
+/// rescales the heightfield to the new window's range, and the walk still follows the walk on a
+/// window that never moves, to the same bounds as above.
+#[test]
+fn a_tight_window_moves_as_invisibly() {
+    let steps = 300;
+    for (spec, cmd) in [("random:0.02", [0.45, -0.4, 0.0]), ("slope:0.1", [0.6, 0.0, 0.0])] {
+        let mut moving = nominal(spec);
+        moving.terrain.generator.border = 8.0;
+        moving.terrain.window_size = 8.0;
+        moving.terrain.tight_window = true;
+        moving.episode_length_s = 30.0;
+        let mut fixed = moving.clone();
+        fixed.terrain.window_size = 60.0;
+        fixed.terrain.tight_window = false;
+        let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
+        let (b, eb, _) = walk_with_windows(fixed, 1, cmd, steps);
+        assert_eq!((ea[0], eb[0]), (None, None), "{spec} {cmd:?}: the walker fell");
+        assert!(moves.len() >= 2, "{spec} {cmd:?}: the window moved only at steps {moves:?}");
+        let until = (moves[1] + 2).min(steps);
+        let early = worst_gap(&a[0][..until], &b[0][..until]);
+        let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
+        eprintln!("tight {spec} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
+        assert!(early < 1e-5, "{spec} {cmd:?}: paths differ by {early:e} m before step {until}");
+        assert!(end < 0.02, "{spec} {cmd:?}: paths end {end:e} m apart");
+    }
+}
