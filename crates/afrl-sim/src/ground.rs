@@ -187,11 +187,12 @@ impl Ground {
                 self.zmin as f32
             }
         };
-        let (zmin, e) = if self.tight_window {
+        // The window body's height in f64 as well: a full-range window sits exactly at zmin.
+        let (zmin, e, z0) = if self.tight_window {
             let (lo, hi) = (0..n * n).map(|k| at(k / n, k % n)).fold((f32::MAX, f32::MIN), |(a, b), h| (a.min(h), b.max(h)));
-            (lo, (hi - lo).max(0.01))
+            (lo, (hi - lo).max(0.01), lo as f64)
         } else {
-            (self.zmin as f32, self.elevation as f32)
+            (self.zmin as f32, self.elevation as f32, self.zmin)
         };
         {
             let data = mj::hfield_data_mut(model);
@@ -205,7 +206,7 @@ impl Ground {
             set_hfield_top(model, window, e as f64);
         }
         let [cx, cy] = self.window_centre(w).expect("a terrain has window centres");
-        let p = [cx, cy, zmin as f64];
+        let p = [cx, cy, z0];
         mj::body_pos_mut(model)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
         mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
         mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
