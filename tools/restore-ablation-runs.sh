@@ -13,7 +13,10 @@
 # committed numbers reproduce. With --reuse-evals the committed evaluations are carried over
 # instead, re-keyed to the restored files (the cache keys end in a hash of the policy and config
 # files). Session 10 checked that the exported actor gives the checkpoint's evaluation bit for
-# bit (fixed seed 1, stairs:0.1, 50 x 2 x 20 s). Existing run directories are left alone.
+# bit (fixed seed 1, stairs:0.1, 50 x 2 x 20 s). A seed directory that holds a gzipped
+# checkpoint model_N.safetensors.gz instead of policy.safetensors is a run stopped part-way: it is
+# restored with that checkpoint, and `afrl ablate` resumes it. Existing run directories are left
+# alone.
 set -euo pipefail
 reuse=0
 if [ "${1:-}" = "--reuse-evals" ]; then reuse=1; shift; fi
@@ -23,10 +26,28 @@ phase=${3:-fork}
 iterations=${4:-500}
 restored=0
 for seed_dir in "$docs"/*/seed*; do
-  [ -f "$seed_dir/policy.safetensors" ] || continue
   variant=$(basename "$(dirname "$seed_dir")")
   seed=$(basename "$seed_dir")
   dest="$root/$variant/$seed/$phase"
+  # An unfinished run committed at a session's end: its last checkpoint (gzipped), config,
+  # scalars and log; `afrl ablate` resumes it from there.
+  partial=$(ls "$seed_dir"/model_*.safetensors.gz 2>/dev/null | head -1 || true)
+  if [ ! -f "$seed_dir/policy.safetensors" ] && [ -n "$partial" ]; then
+    if [ -e "$dest" ]; then
+      echo "$dest exists, left alone"
+      continue
+    fi
+    mkdir -p "$dest/checkpoints"
+    cp "$seed_dir/config.toml" "$dest/config.toml"
+    zcat "$seed_dir/scalars.jsonl.gz" > "$dest/scalars.jsonl"
+    name=$(basename "$partial" .gz)
+    gunzip -c "$partial" > "$dest/checkpoints/$name"
+    [ -f "$seed_dir/train.log.gz" ] && zcat "$seed_dir/train.log.gz" > "$root/$variant/$seed/train.log"
+    echo "$dest: unfinished, resumes from $name"
+    restored=$((restored + 1))
+    continue
+  fi
+  [ -f "$seed_dir/policy.safetensors" ] || continue
   if [ -e "$dest" ]; then
     echo "$dest exists, left alone"
     continue
