@@ -6,18 +6,20 @@ cd "$(dirname "$0")/.."
 #    nearly one trajectory), nominal and randomized -> OUT-eval.jsonl.
 # 3. Box stairs with vertical risers in Unitree's 12-DoF MJCF with Unitree's deploy loop
 #    (`afrl sim2sim`, 10 seeded starts each; needs ../shared) -> OUT-unitree-box-stairs.jsonl.
+# STAIRS=boxes runs steps 1 and 2 on stairs as solid slabs with vertical risers (`--stairs boxes`).
 P=${1:?policy}
 OUT=${2:?output .jsonl}
 AFRL=${3:-target/release/afrl}
+S=${STAIRS:+--stairs $STAIRS}
 : > $OUT
 for t in stairs:0.1 stairs:0.15 stairs:0.2 stairs-down:0.15 slope:0.3 flat plane; do
-  $AFRL play --policy $P --terrain $t --cmd 0.5,0,0 --seconds 20 --robots 100 --json >> $OUT
+  $AFRL play --policy $P $S --terrain $t --cmd 0.5,0,0 --seconds 20 --robots 100 --json >> $OUT
 done
 E=${OUT%.jsonl}-eval.jsonl
 : > $E
 for t in stairs:0.1 stairs:0.15 plane; do
   for c in nominal randomized; do
-    $AFRL eval --policy $P --terrain $t --robots 50 --trials 2 --conditions $c --json >> $E
+    $AFRL eval --policy $P $S --terrain $t --robots 50 --trials 2 --conditions $c --json >> $E
   done
 done
 U=../shared/reference/g1/unitree_g1_12dof.xml

@@ -25,39 +25,35 @@ root=${2:?usage: $0 [--reuse-evals] DOCS_DIR RUN_ROOT [PHASE] [ITERATIONS]}
 phase=${3:-fork}
 iterations=${4:-500}
 restored=0
+# The files every restored run has: config, scalars and log.
+restore_common() {
+  mkdir -p "$2/checkpoints"
+  cp "$1/config.toml" "$2/config.toml"
+  zcat "$1/scalars.jsonl.gz" > "$2/scalars.jsonl"
+  if [ -f "$1/train.log.gz" ]; then zcat "$1/train.log.gz" > "$(dirname "$2")/train.log"; fi
+}
 for seed_dir in "$docs"/*/seed*; do
   variant=$(basename "$(dirname "$seed_dir")")
   seed=$(basename "$seed_dir")
   dest="$root/$variant/$seed/$phase"
-  # An unfinished run committed at a session's end: its last checkpoint (gzipped), config,
-  # scalars and log; `afrl ablate` resumes it from there.
+  # An unfinished run committed at a session's end holds its last checkpoint (gzipped) instead
+  # of the exported policy; `afrl ablate` resumes it from there.
   partial=$(ls "$seed_dir"/model_*.safetensors.gz 2>/dev/null | head -1 || true)
-  if [ ! -f "$seed_dir/policy.safetensors" ] && [ -n "$partial" ]; then
-    if [ -e "$dest" ]; then
-      echo "$dest exists, left alone"
-      continue
-    fi
-    mkdir -p "$dest/checkpoints"
-    cp "$seed_dir/config.toml" "$dest/config.toml"
-    zcat "$seed_dir/scalars.jsonl.gz" > "$dest/scalars.jsonl"
-    name=$(basename "$partial" .gz)
-    gunzip -c "$partial" > "$dest/checkpoints/$name"
-    [ -f "$seed_dir/train.log.gz" ] && zcat "$seed_dir/train.log.gz" > "$root/$variant/$seed/train.log"
-    echo "$dest: unfinished, resumes from $name"
-    restored=$((restored + 1))
-    continue
-  fi
-  [ -f "$seed_dir/policy.safetensors" ] || continue
+  [ -f "$seed_dir/policy.safetensors" ] || [ -n "$partial" ] || continue
   if [ -e "$dest" ]; then
     echo "$dest exists, left alone"
     continue
   fi
-  mkdir -p "$dest/checkpoints"
-  cp "$seed_dir/config.toml" "$dest/config.toml"
-  zcat "$seed_dir/scalars.jsonl.gz" > "$dest/scalars.jsonl"
+  restore_common "$seed_dir" "$dest"
+  restored=$((restored + 1))
+  if [ ! -f "$seed_dir/policy.safetensors" ]; then
+    name=$(basename "$partial" .gz)
+    gunzip -c "$partial" > "$dest/checkpoints/$name"
+    echo "$dest: unfinished, resumes from $name"
+    continue
+  fi
   cp "$seed_dir/policy.safetensors" "$dest/checkpoints/model_$iterations.safetensors"
   cp "$seed_dir/policy.safetensors" "$dest/policy.safetensors"
-  [ -f "$seed_dir/train.log.gz" ] && zcat "$seed_dir/train.log.gz" > "$root/$variant/$seed/train.log"
   if [ $reuse = 1 ] && [ -f "$seed_dir/eval.json" ]; then
     # The same fingerprint as afrl's EvalCache: SHA-256 of the policy and the config file, each
     # followed by a zero byte, first 8 bytes in hex.
@@ -70,11 +66,16 @@ for p in (policy, config):
     h.update(b"\0")
 fp = h.digest()[:8].hex()
 old = json.load(open(src))
-new = {k.rsplit("|", 1)[0] + "|" + fp: v for k, v in old.items() if k.startswith(policy + "|")}
+# Keys are "POLICY|TERRAIN|SIZES|CONDITIONS|FINGERPRINT"; POLICY becomes the restored file.
+tail = "/".join(policy.split("/")[-5:])
+new = {}
+for k, v in old.items():
+    parts = k.split("|")
+    if parts[0].endswith(tail):
+        new["|".join([policy] + parts[1:-1] + [fp])] = v
 json.dump(new, open(out, "w"), indent=1)
 print(f"{out}: {len(new)} of {len(old)} evaluations carried over")
 PY
   fi
-  restored=$((restored + 1))
 done
 echo "restored $restored seed run(s) under $root"

@@ -5,16 +5,11 @@ use afrl_sim::config::*;
 use afrl_sim::ground::{slab_body_mjcf, StairsGeometry, SLAB_BODY};
 use afrl_sim::{VecEnv, NUM_ACTIONS};
 
+mod common;
+
 fn on(spec: &str, stairs: StairsGeometry) -> EnvConfig {
-    let mut c = EnvConfig::default();
-    c.noise.enabled = false;
-    c.domain_rand = DomainRandConfig::nominal();
-    c.init.joint_scale = [1.0, 1.0];
-    c.init.base_velocity = 0.0;
-    c.terrain.spec = spec.into();
-    c.terrain.spawn_xy_noise = 0.0;
+    let mut c = common::on(spec);
     c.terrain.stairs = stairs;
-    c.threads = 1;
     c
 }
 
@@ -113,10 +108,11 @@ fn a_robot_stands_on_the_slabs() {
     assert!(!env.dones()[0], "fell");
 }
 
-/// Moved 1.6 m and then 3 m across the grid's stairs, the robot carries the slabs around its new
-/// place; and a saved env on boxes continues bit for bit.
+/// Moved 1.7 m and then 3.9 m from its spawn on the grid's stairs, the robot carries the slabs
+/// around its new place (a saved env on slabs continues bit for bit:
+/// `terrain_env.rs`, `a_saved_env_on_terrain_continues_bit_for_bit`).
 #[test]
-fn the_slabs_follow_the_robot_and_a_saved_env_continues() {
+fn the_slabs_follow_the_robot() {
     let mut cfg = on("grid", StairsGeometry::Boxes);
     cfg.terrain.curriculum = CurriculumMode::None;
     let mut env = VecEnv::new(cfg.clone(), 1, 3).unwrap();
@@ -139,24 +135,6 @@ fn the_slabs_follow_the_robot_and_a_saved_env_continues() {
             checked += 1;
         }
         assert_eq!(checked, 6);
-    }
-
-    let a: Vec<f32> = (0..36).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
-    let mut cfg = cfg;
-    cfg.terrain.curriculum = CurriculumMode::Game;
-    let mut env = VecEnv::new(cfg.clone(), 3, 5).unwrap();
-    for _ in 0..20 {
-        env.step(&a).unwrap();
-    }
-    let snap = env.save_state();
-    let mut other = VecEnv::new(cfg, 3, 6).unwrap();
-    other.load_state(&snap).unwrap();
-    assert!(other.save_state() == snap, "a restored env saves the same snapshot");
-    for k in 0..60 {
-        env.step(&a).unwrap();
-        other.step(&a).unwrap();
-        assert_eq!(env.obs(), other.obs(), "step {k}");
-        assert_eq!(env.rewards(), other.rewards(), "step {k}");
     }
 }
 

@@ -2,17 +2,8 @@
 use afrl_sim::config::*;
 use afrl_sim::{VecEnv, NUM_ACTIONS, NUM_CRITIC_OBS, NUM_OBS};
 
-fn on(spec: &str) -> EnvConfig {
-    let mut c = EnvConfig::default();
-    c.noise.enabled = false;
-    c.domain_rand = DomainRandConfig::nominal();
-    c.init.joint_scale = [1.0, 1.0];
-    c.init.base_velocity = 0.0;
-    c.terrain.spec = spec.into();
-    c.terrain.spawn_xy_noise = 0.0;
-    c.threads = 1;
-    c
-}
+mod common;
+use common::on;
 
 fn zeros(env: &VecEnv) -> Vec<f32> {
     vec![0.0; env.num_robots() * NUM_ACTIONS]
@@ -164,6 +155,19 @@ fn a_saved_env_on_terrain_continues_bit_for_bit() {
     let mut cfg = EnvConfig::default();
     cfg.terrain.spec = "grid".into();
     cfg.threads = 1;
+    continues_bit_for_bit(cfg.clone());
+    // With the stairs as slabs, and with tight windows.
+    let mut slabs = cfg.clone();
+    slabs.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
+    continues_bit_for_bit(slabs);
+    let mut tight = cfg;
+    tight.terrain.tight_window = true;
+    continues_bit_for_bit(tight);
+}
+
+/// A restored env saves the same snapshot, has the same ground around robot 0, and gives the same
+/// observations, rewards and terrain rows for 60 steps.
+fn continues_bit_for_bit(cfg: EnvConfig) {
     let a: Vec<f32> = (0..36).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
     let mut env = VecEnv::new(cfg.clone(), 3, 5).unwrap();
     for _ in 0..20 {
@@ -256,8 +260,8 @@ fn a_share_of_the_robots_is_that_part_of_the_whole_population() {
 }
 
 /// A tight window (`terrain.tight_window`) carries the terrain's heights exactly, spans only the
-/// heights inside it, and has the bounds MuJoCo's compiler gives a heightfield of its size; a
-/// saved env with it continues bit for bit.
+/// heights inside it, and has the bounds MuJoCo's compiler gives a heightfield of its size (a
+/// saved env with it continues bit for bit: `a_saved_env_on_terrain_continues_bit_for_bit`).
 #[test]
 fn a_tight_window_is_the_terrain_within_its_own_range() {
     let mut cfg = on("grid");
@@ -295,18 +299,4 @@ fn a_tight_window_is_the_terrain_within_its_own_range() {
         }
     }
     assert!(tighter >= 4, "{tighter} of 8 windows span less than half the grid's {} m", hi - lo);
-
-    let a: Vec<f32> = (0..36).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.08).collect();
-    let mut env = VecEnv::new(cfg.clone(), 3, 5).unwrap();
-    for _ in 0..20 {
-        env.step(&a).unwrap();
-    }
-    let snap = env.save_state();
-    let mut other = VecEnv::new(cfg, 3, 6).unwrap();
-    other.load_state(&snap).unwrap();
-    for k in 0..40 {
-        env.step(&a).unwrap();
-        other.step(&a).unwrap();
-        assert_eq!(env.obs(), other.obs(), "step {k}");
-    }
 }

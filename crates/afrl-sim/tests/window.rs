@@ -90,19 +90,25 @@ fn a_walk_across_window_moves_equals_the_walk_on_a_window_that_never_moves() {
         moving.episode_length_s = 30.0;
         let mut fixed = moving.clone();
         fixed.terrain.window_size = 60.0;
-        let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
-        let (b, eb, fixed_moves) = walk_with_windows(fixed, 1, cmd, steps);
-        assert_eq!(ea[0], None, "{spec} {cmd:?}: the walker fell or left the terrain at step {:?}", ea[0]);
-        assert_eq!(eb[0], None, "{spec} {cmd:?}: on the big window the walker fell at step {:?}", eb[0]);
-        assert!(fixed_moves.is_empty(), "the 60 m window moved: {fixed_moves:?}");
-        assert!(moves.len() >= 2, "{spec} {cmd:?}: the window moved only at steps {moves:?}");
-        let until = (moves[1] + 2).min(steps);
-        let early = worst_gap(&a[0][..until], &b[0][..until]);
-        let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
-        eprintln!("{spec} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
-        assert!(early < 1e-5, "{spec} {cmd:?}: paths differ by {early:e} m before step {until}");
-        assert!(end < 0.02, "{spec} {cmd:?}: paths end {end:e} m apart");
+        walks_alike(moving, fixed, cmd, steps, spec);
     }
+}
+
+/// The walk on `moving` (whose window moves at least twice) follows the walk on `fixed` (whose
+/// window never moves) to 1e-5 m until just after the second move, and ends within 2 cm.
+fn walks_alike(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize, what: &str) {
+    let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
+    let (b, eb, fixed_moves) = walk_with_windows(fixed, 1, cmd, steps);
+    assert_eq!(ea[0], None, "{what} {cmd:?}: the walker fell or left the terrain at step {:?}", ea[0]);
+    assert_eq!(eb[0], None, "{what} {cmd:?}: on the big window the walker fell at step {:?}", eb[0]);
+    assert!(fixed_moves.is_empty(), "the 60 m window moved: {fixed_moves:?}");
+    assert!(moves.len() >= 2, "{what} {cmd:?}: the window moved only at steps {moves:?}");
+    let until = (moves[1] + 2).min(steps);
+    let early = worst_gap(&a[0][..until], &b[0][..until]);
+    let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
+    eprintln!("{what} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
+    assert!(early < 1e-5, "{what} {cmd:?}: paths differ by {early:e} m before step {until}");
+    assert!(end < 0.02, "{what} {cmd:?}: paths end {end:e} m apart");
 }
 
 #[test]
@@ -154,15 +160,6 @@ fn a_tight_window_moves_as_invisibly() {
         let mut fixed = moving.clone();
         fixed.terrain.window_size = 60.0;
         fixed.terrain.tight_window = false;
-        let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
-        let (b, eb, _) = walk_with_windows(fixed, 1, cmd, steps);
-        assert_eq!((ea[0], eb[0]), (None, None), "{spec} {cmd:?}: the walker fell");
-        assert!(moves.len() >= 2, "{spec} {cmd:?}: the window moved only at steps {moves:?}");
-        let until = (moves[1] + 2).min(steps);
-        let early = worst_gap(&a[0][..until], &b[0][..until]);
-        let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
-        eprintln!("tight {spec} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
-        assert!(early < 1e-5, "{spec} {cmd:?}: paths differ by {early:e} m before step {until}");
-        assert!(end < 0.02, "{spec} {cmd:?}: paths end {end:e} m apart");
+        walks_alike(moving, fixed, cmd, steps, &format!("tight {spec}"));
     }
 }
