@@ -100,57 +100,47 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
     rough.terrain.spec = terrain.to_string();
     rough.terrain.stairs = afrl_sim::ground::StairsGeometry::Heightfield;
     rough.terrain.tight_window = false;
-    let mut slabs = rough.clone();
-    slabs.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
-    let mut tight = rough.clone();
-    tight.terrain.tight_window = true;
-    for c in [&mut flat, &mut rough, &mut slabs, &mut tight] {
+    // Each side is (JSON name, config); the first two are always stepped.
+    let mut sides = vec![("flat", flat), ("terrain", rough.clone())];
+    if a.boxes {
+        let mut c = rough.clone();
+        c.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
+        sides.push(("boxes", c));
+    }
+    if a.tight_window {
+        let mut c = rough;
+        c.terrain.tight_window = true;
+        sides.push(("tight_window", c));
+    }
+    for (_, c) in sides.iter_mut() {
         crate::play::fit_height_scan(c, &actor);
         crate::play::check_actor(c, &actor, &policy.display().to_string())?;
         c.validate()?;
     }
-    let (mut f, mut t, mut f_cpu, mut t_cpu, mut b, mut b_cpu) = (vec![], vec![], vec![], vec![], vec![], vec![]);
-    let (mut w, mut w_cpu) = (vec![], vec![]);
+    let (mut wall, mut cpu) = (vec![vec![]; sides.len()], vec![vec![]; sides.len()]);
     for _ in 0..a.reps.max(1) {
-        let mut sides = vec![(&flat, &mut f, &mut f_cpu), (&rough, &mut t, &mut t_cpu)];
-        if a.boxes {
-            sides.push((&slabs, &mut b, &mut b_cpu));
-        }
-        if a.tight_window {
-            sides.push((&tight, &mut w, &mut w_cpu));
-        }
-        for (c, wall, cpu) in sides {
+        for (k, (_, c)) in sides.iter().enumerate() {
             let mut p = afrl_policy::BatchPolicy::new(actor.clone(), a.robots);
             let mut act = |env: &afrl_sim::VecEnv, out: &mut [f32]| {
                 p.reset(env.dones());
                 p.act(env.obs(), out).expect("the actor's sizes were checked");
             };
             let (w, u) = afrl_sim::bench::bench_env_driven(c.clone(), a.robots, a.steps, a.seed, &mut act)?;
-            wall.push(w);
-            cpu.push(u);
+            wall[k].push(w);
+            cpu[k].push(u);
         }
     }
-    let mut v = serde_json::json!({
-        "policy": policy.display().to_string(),
-        "flat_transitions_per_s": f,
-        "terrain_transitions_per_s": t,
-        "terrain_over_flat": mean(&t) / mean(&f),
-        "flat_transitions_per_cpu_s": f_cpu,
-        "terrain_transitions_per_cpu_s": t_cpu,
-        "terrain_over_flat_cpu": mean(&t_cpu) / mean(&f_cpu),
-    });
-    if a.boxes {
-        v["boxes_transitions_per_s"] = b.clone().into();
-        v["boxes_over_flat"] = (mean(&b) / mean(&f)).into();
-        v["boxes_over_heightfield"] = (mean(&b) / mean(&t)).into();
-        v["boxes_transitions_per_cpu_s"] = b_cpu.clone().into();
-        v["boxes_over_flat_cpu"] = (mean(&b_cpu) / mean(&f_cpu)).into();
-    }
-    if a.tight_window {
-        v["tight_window_transitions_per_s"] = w.clone().into();
-        v["tight_window_over_flat"] = (mean(&w) / mean(&f)).into();
-        v["tight_window_over_heightfield"] = (mean(&w) / mean(&t)).into();
-        v["tight_window_transitions_per_cpu_s"] = w_cpu.clone().into();
+    let mut v = serde_json::json!({ "policy": policy.display().to_string() });
+    for (k, (name, _)) in sides.iter().enumerate() {
+        v[format!("{name}_transitions_per_s")] = wall[k].clone().into();
+        v[format!("{name}_transitions_per_cpu_s")] = cpu[k].clone().into();
+        if k > 0 {
+            v[format!("{name}_over_flat")] = (mean(&wall[k]) / mean(&wall[0])).into();
+            v[format!("{name}_over_flat_cpu")] = (mean(&cpu[k]) / mean(&cpu[0])).into();
+        }
+        if k > 1 {
+            v[format!("{name}_over_heightfield")] = (mean(&wall[k]) / mean(&wall[1])).into();
+        }
     }
     Ok(v)
 }

@@ -167,10 +167,8 @@ impl Ground {
         (x - cx).abs() > half - margin || (y - cy).abs() > half - margin
     }
 
-    /// Writes the window's heights into a robot's model and moves the window's mocap body there.
-    /// The body's position is written to the model as well as to `mocap_pos`, because
-    /// `mj_resetData` sets `mocap_pos` from the model, and to the body's world position in
-    /// `data`, so rays see the move before the next kinematics pass.
+    /// Writes the window's heights into a robot's model and moves the window's mocap body there
+    /// (`place_mocap`).
     /// MuJoCo's heightfield: sample (row r, column c) lies at x = (2c/(ncol-1) - 1) size_x,
     /// y = (2r/(nrow-1) - 1) size_y around the geom, at height pos_z + data * size_z.
     pub fn write_window(&self, data: &mut mj::Data, window: &WindowBody, w: Window) {
@@ -206,11 +204,7 @@ impl Ground {
             set_hfield_top(model, window, e as f64);
         }
         let [cx, cy] = self.window_centre(w).expect("a terrain has window centres");
-        let p = [cx, cy, z0];
-        mj::body_pos_mut(model)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
-        mj::mocap_pos_mut(data)[3 * window.mocap..3 * window.mocap + 3].copy_from_slice(&p);
-        mj::xpos_mut(data)[3 * window.body..3 * window.body + 3].copy_from_slice(&p);
-        mj::geom_xpos_mut(data)[3 * window.geom..3 * window.geom + 3].copy_from_slice(&p);
+        place_mocap(data, window.body, window.mocap, window.geom, [cx, cy, z0]);
     }
 
     /// Where an unused slab box waits: far below the lowest ground, each at its own depth so
@@ -233,30 +227,35 @@ impl Ground {
         let (Some(solid), Some(centre)) = (&self.slabs, self.window_centre(w)) else { return };
         let near: Vec<_> = solid.near(centre[0], centre[1], SLAB_REACH).collect();
         assert!(near.len() <= slots.body.len(), "{} slabs within reach of ({:.2}, {:.2}), {} boxes: Ground::new counts too few", near.len(), centre[0], centre[1], slots.body.len());
-        let model: &mut MjModel = unsafe { data.model_mut() };
-        let mut poses = Vec::with_capacity(slots.body.len());
         for k in 0..slots.body.len() {
             let (pos, half) = match near.get(k) {
                 Some(b) => (b.centre, b.half),
                 None => (self.parked(k, centre), [0.01; 3]),
             };
-            let (g, b) = (slots.geom[k], slots.body[k]);
+            let g = slots.geom[k];
             let aabb = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
+            let model: &mut MjModel = unsafe { data.model_mut() };
             model.geom_size_mut()[g] = half;
             model.geom_aabb_mut()[g] = aabb;
             model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
             for &node in &slots.bvh[k] {
                 model.bvh_aabb_mut()[node] = aabb;
             }
-            mj::body_pos_mut(model)[3 * b..3 * b + 3].copy_from_slice(&pos);
-            poses.push(pos);
-        }
-        for (k, pos) in poses.iter().enumerate() {
-            mj::mocap_pos_mut(data)[3 * slots.mocap[k]..3 * slots.mocap[k] + 3].copy_from_slice(pos);
-            mj::xpos_mut(data)[3 * slots.body[k]..3 * slots.body[k] + 3].copy_from_slice(pos);
-            mj::geom_xpos_mut(data)[3 * slots.geom[k]..3 * slots.geom[k] + 3].copy_from_slice(pos);
+            place_mocap(data, slots.body[k], slots.mocap[k], g, pos);
         }
     }
+}
+
+/// Moves a mocap body (and its geom at the body's origin) to `p`. The position is written to the
+/// model as well as to `mocap_pos`, because `mj_resetData` sets `mocap_pos` from the model, and to
+/// the body's and geom's world positions in `data`, so rays see the move before the next
+/// kinematics pass.
+fn place_mocap(data: &mut mj::Data, body: usize, mocap: usize, geom: usize, p: [f64; 3]) {
+    let model: &mut MjModel = unsafe { data.model_mut() };
+    mj::body_pos_mut(model)[3 * body..3 * body + 3].copy_from_slice(&p);
+    mj::mocap_pos_mut(data)[3 * mocap..3 * mocap + 3].copy_from_slice(&p);
+    mj::xpos_mut(data)[3 * body..3 * body + 3].copy_from_slice(&p);
+    mj::geom_xpos_mut(data)[3 * geom..3 * geom + 3].copy_from_slice(&p);
 }
 
 /// Sets the top of a window's heightfield (its size z) with the geom size, bounding box and

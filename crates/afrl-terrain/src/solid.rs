@@ -13,7 +13,7 @@
 //! so the cells shared with the next tile stay as they were, with no groove along the seam.
 
 use crate::boxes::BoxGeom;
-use crate::{Terrain, TileKind};
+use crate::Terrain;
 
 /// Slabs of every stairs tile and the heights the heightfield under them carries.
 #[derive(Clone, Debug)]
@@ -30,9 +30,6 @@ impl SolidStairs {
         let mut floor = t.heights.clone();
         for tile in &t.tiles {
             let Some(step) = tile.kind.step_height().filter(|s| *s > 0.0) else { continue };
-            if matches!(tile.kind, TileKind::Flat) {
-                continue;
-            }
             let n = ((tile.bounds[2] - tile.bounds[0]) / t.h).round() as usize;
             let i0 = ((tile.bounds[0] - t.x0) / t.h).round() as usize;
             let j0 = ((tile.bounds[1] - t.y0) / t.h).round() as usize;
