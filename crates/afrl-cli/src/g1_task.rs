@@ -104,6 +104,9 @@ impl afrl_ppo::VecEnv for G1Task {
             }
             extras.push(("Episode/fall_rate".into(), eps.iter().filter(|e| e.fell).count() as f32 / n));
             extras.push(("Episode/time_out_rate".into(), eps.iter().filter(|e| e.time_out).count() as f32 / n));
+            let steps: u32 = eps.iter().map(|e| e.length).sum();
+            let clipped: u32 = eps.iter().map(|e| e.clipped_steps).sum();
+            extras.push(("Episode/clipped_step_fraction".into(), clipped as f32 / steps.max(1) as f32));
             // Which kind of tile the falls happen on: the randomization (pushes, friction) fells
             // robots on flat tiles too, and only the rest is the terrain's doing.
             if let Some(columns) = &columns {

@@ -150,6 +150,8 @@ pub struct EpisodeRecord {
     pub time_out: bool,
     /// The paper's fall criterion fired at some step of the episode.
     pub fell: bool,
+    /// Steps whose total was below zero and clipped to zero (`rewards.only_positive`).
+    pub clipped_steps: u32,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -208,6 +210,9 @@ pub struct RobotState {
     pub episode_sums: [f64; NUM_TERMS],
     pub episode_return: f64,
     pub episode_fell: bool,
+    /// Steps of this episode whose total the clip at zero raised (absent in older snapshots).
+    #[serde(default)]
+    pub episode_clipped_steps: u32,
     pub penalty_multiplier: f32,
     pub friction: f64,
     pub added_mass: f64,
@@ -306,6 +311,7 @@ impl Robot {
             episode_sums: [0.0; NUM_TERMS],
             episode_return: 0.0,
             episode_fell: false,
+            episode_clipped_steps: 0,
             penalty_multiplier: 1.0,
             friction,
             added_mass,
@@ -451,6 +457,7 @@ impl Robot {
         self.state.episode_sums = [0.0; NUM_TERMS];
         self.state.episode_return = 0.0;
         self.state.episode_fell = false;
+        self.state.episode_clipped_steps = 0;
         self.state.warnings_seen = self.warning_counts();
         self.resample_command(cfg, fixed_command);
     }
@@ -669,6 +676,9 @@ impl Robot {
             total += v;
         }
         if r.only_positive {
+            // Counted because a return made of the few unclipped steps rewards whatever is
+            // penalised least (standing still), not what the positive terms ask for.
+            self.state.episode_clipped_steps += (total < 0.0) as u32;
             total = total.max(0.0);
         }
         self.state.episode_return += total;
@@ -703,6 +713,7 @@ impl Robot {
                 term_sums: self.state.episode_sums,
                 time_out,
                 fell: self.state.episode_fell,
+                clipped_steps: self.state.episode_clipped_steps,
             });
         }
     }

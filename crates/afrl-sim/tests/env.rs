@@ -164,6 +164,30 @@ fn episodes_time_out_without_failure_and_report_term_sums() {
 }
 
 #[test]
+fn steps_clipped_at_zero_are_counted_per_episode() {
+    // A penalty-only reward (alive negative, nothing positive) is below zero at every step, so
+    // with the clip every step is clipped; a reward with nothing negative is clipped at none.
+    let run = |alive: f64, only_positive: bool| {
+        let mut cfg = quiet();
+        cfg.episode_length_s = 0.2; // 10 policy steps
+        cfg.rewards.only_positive = only_positive;
+        let terms: serde_json::Map<_, _> =
+            ALL_TERMS.iter().map(|t| (t.name().to_string(), serde_json::json!(if *t == RewardTerm::Alive { alive } else { 0.0 }))).collect();
+        cfg.rewards.scales = serde_json::from_value(terms.into()).unwrap();
+        let mut env = VecEnv::new(cfg, 2, 3).unwrap();
+        for _ in 0..10 {
+            env.step(&zeros(&env)).unwrap();
+        }
+        let eps = env.finished_episodes();
+        assert_eq!(eps.len(), 2);
+        eps.iter().map(|e| (e.clipped_steps, e.total_reward)).collect::<Vec<_>>()
+    };
+    assert!(run(-1.0, true).iter().all(|&(c, r)| c == 10 && r == 0.0), "{:?}", run(-1.0, true));
+    assert!(run(-1.0, false).iter().all(|&(c, r)| c == 0 && r < 0.0));
+    assert!(run(1.0, true).iter().all(|&(c, r)| c == 0 && r > 0.0));
+}
+
+#[test]
 fn a_robot_that_tips_over_terminates_and_the_eval_rule_fires_first() {
     // With zero actions the PD controller cannot balance the robot: it tips forward.
     let run = |rule: TerminationRule| {
