@@ -86,6 +86,19 @@ struct Table {
     /// What the paper reports for this table, quoted with its source.
     #[serde(default)]
     paper: Option<String>,
+    /// Stairs as `heightfield` ramps or solid `boxes` with vertical risers (default: each
+    /// policy's config's).
+    #[serde(default)]
+    stairs: Option<afrl_sim::ground::StairsGeometry>,
+}
+
+/// The `--stairs` argument of a table's evaluations, empty for the configs' own.
+fn stairs_arg(stairs: Option<afrl_sim::ground::StairsGeometry>) -> &'static str {
+    match stairs {
+        None => "",
+        Some(afrl_sim::ground::StairsGeometry::Heightfield) => " --stairs heightfield",
+        Some(afrl_sim::ground::StairsGeometry::Boxes) => " --stairs boxes",
+    }
 }
 
 fn nominal_only() -> Vec<String> {
@@ -233,7 +246,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let e = &f.eval;
     for t in &f.table {
         writeln!(md, "\n## {}\n", t.title)?;
-        writeln!(md, "Success rate (the paper's criterion: no base height < 0.3 m, no |pitch| or |roll| > 0.5 rad in {} s) / traversal rate (a success that also covered half the commanded distance or climbed half the reachable steps), mean ± std over {} trials of {} robots, command 0.5 m/s; `afrl eval --policy P --terrain T --robots {} --trials {} --seconds {} --conditions C`.\n", e.seconds, e.trials, e.robots, e.robots, e.trials, e.seconds)?;
+        writeln!(md, "Success rate (the paper's criterion: no base height < 0.3 m, no |pitch| or |roll| > 0.5 rad in {} s) / traversal rate (a success that also covered half the commanded distance or climbed half the reachable steps), mean ± std over {} trials of {} robots, command 0.5 m/s; `afrl eval --policy P --terrain T --robots {} --trials {} --seconds {} --conditions C{}`.\n", e.seconds, e.trials, e.robots, e.robots, e.trials, e.seconds, stairs_arg(t.stairs))?;
         let names: Vec<&str> = if t.policies.is_empty() { f.policy.iter().map(|p| p.name.as_str()).collect() } else { t.policies.iter().map(|s| s.as_str()).collect() };
         let mut header = "| policy |".to_string();
         let mut rule = "|---|".to_string();
@@ -249,8 +262,9 @@ pub fn run(a: ReportArgs) -> Result<()> {
             let mut row = format!("| {n} |");
             for terrain in &t.terrains {
                 for c in &t.conditions {
-                    let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds);
-                    let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), stairs: None, threads: 0 };
+                    // Keys of tables without `stairs` stay as they were, so cached results still match.
+                    let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds, stairs_arg(t.stairs));
+                    let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), stairs: t.stairs, threads: 0 };
                     let r = cache.get_or_evaluate(&key, &spec, &format!("{n} on {terrain} ({c})"))?;
                     let g = |k: &str| 100.0 * r[k].as_f64().unwrap_or(f64::NAN);
                     row.push_str(&format!(" {:.0} ± {:.0} % / {:.0} % |", g("success_rate_mean"), g("success_rate_std"), g("traversal_rate_mean")));

@@ -27,6 +27,10 @@ title = "Flat ground"
 terrains = ["plane", "stairs:0.05"]
 conditions = ["nominal", "randomized"]
 paper = "97.6 % (the paper's Table 4 mean)"
+[[table]]
+title = "Box stairs"
+terrains = ["stairs:0.05"]
+stairs = "boxes"
 [[frames]]
 policy = "walker"
 terrain = "plane"
@@ -57,8 +61,10 @@ dir = "{missing}"
     assert!(md.contains("No ablation results"));
     assert!(std::fs::read_dir(out.join("fuzzy-stability-supervisor")).unwrap().count() >= 3, "one PNG per variable");
     assert!(out.join("robot-walker-plane.png").is_file() || md.contains("No picture of walker"), "{md}");
-    assert_eq!(err.matches("evaluating").count(), 4, "{err}");
-    // A second run reuses the four evaluations and writes the same tables.
+    // The box-stairs table is evaluated on its own, not read from the heightfield one's cache.
+    assert!(md.contains("--conditions C --stairs boxes`"), "{md}");
+    assert_eq!(err.matches("evaluating").count(), 5, "{err}");
+    // A second run reuses the five evaluations and writes the same tables.
     let o2 = run();
     assert!(o2.status.success());
     assert!(!String::from_utf8_lossy(&o2.stderr).contains("evaluating"));
