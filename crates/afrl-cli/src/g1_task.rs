@@ -174,8 +174,14 @@ impl afrl_ppo::VecEnv for G1Task {
                 eprintln!("note: the checkpoint was trained without [method.supervisor]; the supervisor starts fresh at this iteration");
                 self.env.restore(&state.env)
             }
-            // The other way round would drop the supervisor's state without a trace.
-            (None, Some(_)) => Err("the checkpoint was trained with [method.supervisor] enabled and this config disables it".into()),
+            // Switching it off forks an AF-RL run into one with fixed weights from the same state;
+            // the multipliers go back to 1 (a fresh env holds them so), and the note says so.
+            (None, Some(_)) => {
+                eprintln!("note: the checkpoint was trained with [method.supervisor] and this config disables it; its state is dropped and every penalty multiplier is 1 from this iteration");
+                self.env.restore(&state.env)?;
+                let ones = vec![1.0; self.env.num_robots()];
+                self.env.set_penalty_multipliers(&ones).map_err(|e| e.to_string())
+            }
         }
     }
 }
@@ -218,4 +224,29 @@ pub fn mirror_maps(cfg: &afrl_sim::EnvConfig) -> afrl_ppo::MirrorMaps {
     let m = afrl_sim::symmetry::Mirror::for_config(cfg);
     let map = |p: afrl_sim::symmetry::SignedPermutation| afrl_ppo::SignedMap { index: p.index, sign: p.sign };
     afrl_ppo::MirrorMaps { obs: map(m.actor_obs), critic_obs: map(m.critic_obs), actions: map(m.actions) }
+}
+
+#[cfg(test)]
+mod fork_tests {
+    use super::*;
+    use afrl_ppo::VecEnv as _;
+
+    #[test]
+    fn a_resume_without_the_supervisor_sets_every_multiplier_to_one() {
+        let mut cfg = afrl_sim::config::EnvConfig::default();
+        cfg.threads = 1;
+        let env = VecEnv::new(cfg.clone(), 4, 1).unwrap();
+        let sup_cfg = afrl_method::SupervisorConfig { enabled: true, ..Default::default() };
+        let sup = afrl_method::StabilitySupervisor::new(sup_cfg, &env).unwrap();
+        let mut supervised = G1Task::new(env, Some(sup), None);
+        for _ in 0..5 {
+            supervised.step(&[0.0; 4 * afrl_sim::NUM_ACTIONS]);
+        }
+        assert!((0..4).all(|r| supervised.env.penalty_multiplier(r) != 1.0), "the supervisor moved every multiplier");
+        let state = supervised.save_state().unwrap();
+        let mut plain = G1Task::new(VecEnv::new(cfg, 4, 1).unwrap(), None, None);
+        plain.load_state(&state).unwrap();
+        assert!((0..4).all(|r| plain.env.penalty_multiplier(r) == 1.0));
+        assert_eq!(plain.env.dof_pos(0), supervised.env.dof_pos(0), "the robots are restored");
+    }
 }

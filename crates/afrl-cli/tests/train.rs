@@ -287,10 +287,15 @@ fn the_fuzzy_supervisor_drives_training_and_resumes_exactly() {
         let s = r["Method/stability_index"].as_f64().unwrap();
         assert!((0.5..=4.0).contains(&m) && (0.0..=1.0).contains(&s), "{m} {s}");
     }
-    // A checkpoint taken with the supervisor does not resume without it.
-    let (code, _, err) = train(&["method.supervisor.enabled=false".into(), "train.iterations=5".into()], &["--resume", ckpt.to_str().unwrap()]);
-    assert_ne!(code, 0);
-    assert!(err.contains("method.supervisor"), "{err}");
+    // Switched off at a resume, the supervisor's state is dropped with a note and the resumed
+    // iterations are fixed-weight ones (the multipliers back at 1: g1_task's unit test).
+    let (code, _, err) = train(&["method.supervisor.enabled=false".into(), "train.iterations=4".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("its state is dropped"), "{err}");
+    let rows = numbers(&runs.join("split"));
+    assert_eq!(rows.len(), 4);
+    assert!(rows[..2].iter().all(|r| r.contains_key("Method/penalty_multiplier")), "{rows:?}");
+    assert!(rows[2..].iter().all(|r| !r.contains_key("Method/penalty_multiplier")), "{rows:?}");
     // The other way round forks a fixed-weight run into a supervised one: the supervisor starts
     // fresh and drives the resumed iterations.
     let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "plain"]);
