@@ -86,18 +86,25 @@ struct Table {
     /// What the paper reports for this table, quoted with its source.
     #[serde(default)]
     paper: Option<String>,
-    /// Stairs as `heightfield` ramps or solid `boxes` with vertical risers (default: each
-    /// policy's config's).
+    /// Stairs as `heightfield` ramps (the default, whatever a policy's config trained on) or
+    /// solid `boxes` with vertical risers, so that one table compares its policies on one kind.
     #[serde(default)]
-    stairs: Option<afrl_sim::ground::StairsGeometry>,
+    stairs: afrl_sim::ground::StairsGeometry,
 }
 
-/// The `--stairs` argument of a table's evaluations, empty for the configs' own.
-fn stairs_arg(stairs: Option<afrl_sim::ground::StairsGeometry>) -> &'static str {
+/// The `--stairs` argument of a table's evaluations. Heightfield tables keep the cache keys
+/// they had before tables could say which stairs (every evaluation then ran on heightfields).
+fn stairs_arg(stairs: afrl_sim::ground::StairsGeometry) -> &'static str {
     match stairs {
-        None => "",
-        Some(afrl_sim::ground::StairsGeometry::Heightfield) => " --stairs heightfield",
-        Some(afrl_sim::ground::StairsGeometry::Boxes) => " --stairs boxes",
+        afrl_sim::ground::StairsGeometry::Heightfield => " --stairs heightfield",
+        afrl_sim::ground::StairsGeometry::Boxes => " --stairs boxes",
+    }
+}
+
+fn stairs_key(stairs: afrl_sim::ground::StairsGeometry) -> &'static str {
+    match stairs {
+        afrl_sim::ground::StairsGeometry::Heightfield => "",
+        boxes => stairs_arg(boxes),
     }
 }
 
@@ -263,8 +270,8 @@ pub fn run(a: ReportArgs) -> Result<()> {
             for terrain in &t.terrains {
                 for c in &t.conditions {
                     // Keys of tables without `stairs` stay as they were, so cached results still match.
-                    let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds, stairs_arg(t.stairs));
-                    let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), stairs: t.stairs, threads: 0 };
+                    let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds, stairs_key(t.stairs));
+                    let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), stairs: Some(t.stairs), threads: 0 };
                     let r = cache.get_or_evaluate(&key, &spec, &format!("{n} on {terrain} ({c})"))?;
                     let g = |k: &str| 100.0 * r[k].as_f64().unwrap_or(f64::NAN);
                     row.push_str(&format!(" {:.0} ± {:.0} % / {:.0} % |", g("success_rate_mean"), g("success_rate_std"), g("traversal_rate_mean")));

@@ -63,6 +63,7 @@ dir = "{missing}"
     assert!(out.join("robot-walker-plane.png").is_file() || md.contains("No picture of walker"), "{md}");
     // The box-stairs table is evaluated on its own, not read from the heightfield one's cache.
     assert!(md.contains("--conditions C --stairs boxes`"), "{md}");
+    assert!(md.contains("--conditions C --stairs heightfield`"), "{md}");
     assert_eq!(err.matches("evaluating").count(), 5, "{err}");
     // A second run reuses the five evaluations and writes the same tables.
     let o2 = run();
