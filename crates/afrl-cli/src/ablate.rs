@@ -518,7 +518,7 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
         file.eval.seconds,
         file.eval.conditions
     ));
-    md.push_str("## Success rate (paper's criterion) / traversal rate, mean over seeds\n\n| variant | seeds done |");
+    md.push_str("## Success rate (paper's criterion) / traversal rate, mean over seeds (each seed's success rate in brackets)\n\n| variant | seeds done |");
     for t in &file.eval.terrains {
         md.push_str(&format!(" {t} |"));
     }
@@ -531,8 +531,16 @@ fn report(file: &AblationFile, plans: &[Plan], results: &BTreeMap<String, Vec<Se
         md.push_str(&format!("| {} | {}/{} |", p.name, seeds.iter().filter(|s| s.finished).count(), seeds.len()));
         for t in &file.eval.terrains {
             let get = |k: &str| seeds.iter().filter_map(|s| s.eval.get(t)?.get(k)?.as_f64()).collect::<Vec<_>>();
-            match (mean(&get("success_rate_mean")), mean(&get("traversal_rate_mean"))) {
-                (Some(sr), Some(tr)) => md.push_str(&format!(" {:.0} % / {:.0} % |", 100.0 * sr, 100.0 * tr)),
+            let success = get("success_rate_mean");
+            match (mean(&success), mean(&get("traversal_rate_mean"))) {
+                // Each seed's success as well: with three seeds, whether two variants overlap is
+                // what the table can say.
+                (Some(sr), Some(tr)) => md.push_str(&format!(
+                    " {:.0} % / {:.0} % ({}) |",
+                    100.0 * sr,
+                    100.0 * tr,
+                    success.iter().map(|v| format!("{:.0}", 100.0 * v)).collect::<Vec<_>>().join(", ")
+                )),
                 _ => md.push_str(" – |"),
             }
         }

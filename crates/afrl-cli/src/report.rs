@@ -269,7 +269,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
             let mut row = format!("| {n} |");
             for terrain in &t.terrains {
                 for c in &t.conditions {
-                    // Keys of tables without `stairs` stay as they were, so cached results still match.
+                    // Heightfield tables' keys stay as they were, so cached results still match.
                     let key = format!("{}|{}|{terrain}|{c}|{}x{}x{}{}", p.path.display(), p.config.as_ref().map_or(String::new(), |c| c.display().to_string()), e.robots, e.trials, e.seconds, stairs_key(t.stairs));
                     let spec = EvalSpec { policy: p.path.clone(), terrain: terrain.clone(), robots: e.robots, trials: e.trials, seed: 0, cmd: [0.5, 0.0, 0.0], seconds: e.seconds, conditions: conditions(c)?, config: p.config.clone(), stairs: Some(t.stairs), threads: 0 };
                     let r = cache.get_or_evaluate(&key, &spec, &format!("{n} on {terrain} ({c})"))?;

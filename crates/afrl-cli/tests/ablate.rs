@@ -82,6 +82,11 @@ fn a_tiny_ablation_trains_evaluates_reports_and_resumes() {
     assert_ne!(f(1), f(2), "seeds change the run");
     let md = std::fs::read_to_string(root.join("ablation.md")).unwrap();
     assert!(md.contains("| fixed | 2/2 |") && md.contains("| strict | 2/2 |"), "{md}");
+    // Each success cell lists the two seeds' rates after the means.
+    let row = md.lines().find(|l| l.starts_with("| fixed | 2/2 |")).unwrap();
+    let cell = row.split('|').nth(3).unwrap();
+    let per_seed = cell.split('(').nth(1).and_then(|c| c.split(')').next()).unwrap_or_else(|| panic!("{row}"));
+    assert_eq!(per_seed.split(", ").filter(|v| v.parse::<f64>().is_ok()).count(), 2, "{row}");
     // Two 8-step iterations end no episode, so there is no return curve yet; the level's is drawn.
     assert!(root.join("convergence.png").metadata().unwrap().len() > 1000);
     assert!(md.contains("no episode has ended"), "{md}");
