@@ -12,6 +12,9 @@ pub struct G1Task {
     /// The fuzzy terrain controller, when `[method.terrain_controller] enabled = true`. It keeps
     /// no state of its own: the scales it sets live in the env (and its snapshots).
     pub terrain_controller: Option<afrl_method::TerrainController>,
+    /// Loading a snapshot forks it into a new run (`train --continue-from`): the reward may then
+    /// differ from the snapshot's where the env allows it (`VecEnv::restore_forking_rewards`).
+    pub fork: bool,
 }
 
 impl G1Task {
@@ -20,7 +23,7 @@ impl G1Task {
             // The first step already uses the coefficients of each robot's spawn tile.
             tc.update(&mut env).expect("terrain controller scales fit the env");
         }
-        Self { env, supervisor, supervise: true, terrain_controller }
+        Self { env, supervisor, supervise: true, terrain_controller, fork: false }
     }
 }
 
@@ -162,23 +165,33 @@ impl afrl_ppo::VecEnv for G1Task {
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
         let state = read_task_state(bytes)?;
+        let fork = self.fork;
+        let restore_env = |env: &mut VecEnv| -> Result<(), String> {
+            if !fork {
+                return env.restore(&state.env);
+            }
+            for d in env.restore_forking_rewards(&state.env)? {
+                eprintln!("note: the fork changes the reward: {d}");
+            }
+            Ok(())
+        };
         match (self.supervisor.as_mut(), &state.supervisor) {
-            (None, None) => self.env.restore(&state.env),
+            (None, None) => restore_env(&mut self.env),
             (Some(sup), Some(s)) => {
-                self.env.restore(&state.env)?;
+                restore_env(&mut self.env)?;
                 sup.restore(s)
             }
             // Switching the supervisor on at a resume forks a fixed-weight run into an AF-RL
             // one from the same optimizer, curriculum and robots: the supervisor starts fresh.
             (Some(_), None) => {
                 eprintln!("note: the checkpoint was trained without [method.supervisor]; the supervisor starts fresh at this iteration");
-                self.env.restore(&state.env)
+                restore_env(&mut self.env)
             }
             // Switching it off forks an AF-RL run into one with fixed weights from the same state;
             // the multipliers go back to 1 (a fresh env holds them so), and the note says so.
             (None, Some(_)) => {
                 eprintln!("note: the checkpoint was trained with [method.supervisor] and this config disables it; its state is dropped and every penalty multiplier is 1 from this iteration");
-                self.env.restore(&state.env)?;
+                restore_env(&mut self.env)?;
                 let ones = vec![1.0; self.env.num_robots()];
                 self.env.set_penalty_multipliers(&ones).map_err(|e| e.to_string())
             }

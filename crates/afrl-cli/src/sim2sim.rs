@@ -42,6 +42,10 @@ pub struct Sim2SimArgs {
     /// Tread of a box staircase (m); afrl's stairs tiles use 0.31.
     #[arg(long, default_value_t = 0.31)]
     tread: f64,
+    /// Distance from the start to the first riser of a box staircase (m): the walk-up a robot
+    /// gets before its first step.
+    #[arg(long, default_value_t = 0.5)]
+    first_riser: f64,
     /// Drop mesh assets and mesh geoms (for descriptions shipped without their mesh files),
     /// keeping the primitive collision geoms.
     #[arg(long)]
@@ -309,7 +313,10 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
         None => cfg.cmd_init,
     };
     let spec: afrl_terrain::TerrainSpec = a.terrain.parse()?;
-    let terrain = BoxTerrain::from_spec(&spec, a.tread, a.stair_steps, cmd[0] * seconds)?;
+    if !(a.first_riser.is_finite() && a.first_riser > 0.0) {
+        bail!("--first-riser {} must be a positive distance (m)", a.first_riser);
+    }
+    let terrain = BoxTerrain::from_spec(&spec, a.tread, a.stair_steps, cmd[0] * seconds)?.with_first_riser(a.first_riser);
     if a.trials == 0 {
         bail!("--trials must be at least 1");
     }

@@ -30,7 +30,8 @@ pub struct TrainArgs {
     #[arg(long)]
     pub init_from: Option<PathBuf>,
     /// Start a new run from this checkpoint's whole state (weights, optimizer, robots,
-    /// curriculum; the new config's env must match the checkpoint's), counted from iteration 0
+    /// curriculum; the new config's env must match the checkpoint's, except reward settings other
+    /// than the scales, such as `env.rewards.feet_swing_clearance_radius`), counted from iteration 0
     /// under the new config: e.g. the fuzzy controllers switched on mid-training, in a run
     /// directory of its own (a pipeline phase with `carry = "state"`).
     #[arg(long, conflicts_with_all = ["resume", "init_from"])]
@@ -193,6 +194,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         }
     } else if let Some(src) = &a.continue_from {
         let src_run = RunDir { root: run_dir_of_checkpoint(src).context("--continue-from")? };
+        task.fork = true;
         resume(&mut learner, &mut task, src, &src_run, comm).with_context(|| format!("continuing from {}", src.display()))?;
         if lead {
             eprintln!("continuing the whole state of {} (its iteration {}) as iteration 0 of {}", src.display(), learner.iteration, run.root.display());

@@ -127,6 +127,33 @@ fn a_failed_resume_changes_nothing() {
     assert_eq!(code, 0, "{err}");
 }
 
+/// `--continue-from` forks a run's whole state under a reward that differs where the state
+/// does not depend on it (a clearance radius), and says so; `--resume` keeps refusing that, and
+/// a fork still refuses changed scales, which the snapshot carries per robot.
+#[test]
+fn a_fork_may_change_the_reward_but_not_its_scales() {
+    let runs = runs_dir("fork-reward");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "r"]);
+    assert_eq!(code, 0, "{err}");
+    let ckpt = runs.join("r/checkpoints/model_2.safetensors");
+    let ckpt = ckpt.to_str().unwrap();
+    let radius = "env.rewards.feet_swing_clearance_radius=0.15".to_string();
+    let (code, _, err) = train(&["train.iterations=3".into(), radius.clone()], &["--resume", ckpt]);
+    assert_ne!(code, 0);
+    assert!(err.contains("env.rewards.feet_swing_clearance_radius = 0.0 in the snapshot, 0.15 now"), "{err}");
+    let mut sets = tiny(&runs, 1);
+    sets.push(radius.clone());
+    sets.push("env.rewards.scales.feet_swing_height=-40.0".into());
+    let (code, _, err) = train(&sets, &["--continue-from", ckpt, "--run-name", "scaled"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("env.rewards.scales.feet_swing_height"), "{err}");
+    sets.pop();
+    let (code, _, err) = train(&sets, &["--continue-from", ckpt, "--run-name", "fork"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("the fork changes the reward: env.rewards.feet_swing_clearance_radius = 0.0 in the snapshot, 0.15 now"), "{err}");
+    assert!(runs.join("fork/checkpoints/model_1.safetensors").exists());
+}
+
 #[test]
 fn interruption_leaves_only_complete_checkpoints() {
     let runs = runs_dir("kill");

@@ -280,6 +280,12 @@ pub struct RewardConfig {
     /// feet_swing_height asks for feet that clear the next step rather than 0.08 m of lift
     /// (a G1 walking with the flat target trips over risers above ~0.06 m; `docs/method.md`).
     pub feet_swing_height_adds_rise: bool,
+    /// feet_swing_height measures a swing foot from the highest ground within this radius of it
+    /// (the point under it and eight on a circle), not from the ground under it; 0 keeps the
+    /// ground under it. Near a riser the target then holds the foot above the upper step before
+    /// it crosses: a G1 walking up 0.15 m box stairs otherwise catches its toe on the nose and
+    /// stalls at the front of a tread (`docs/method.md`, session 13).
+    pub feet_swing_clearance_radius: f64,
     /// Gait clock period (s); the right leg is offset by `gait_offset` of a period.
     pub gait_period: f64,
     pub gait_offset: f64,
@@ -300,6 +306,7 @@ impl Default for RewardConfig {
             soft_dof_pos_limit: 0.9,
             feet_swing_height_target: 0.08,
             feet_swing_height_adds_rise: false,
+            feet_swing_clearance_radius: 0.0,
             gait_period: 0.8,
             gait_offset: 0.5,
             stance_fraction: 0.55,
@@ -525,6 +532,7 @@ impl EnvConfig {
         }
         positive("rewards.tracking_sigma", r.tracking_sigma)?;
         positive("rewards.gait_period", r.gait_period)?;
+        non_negative("rewards.feet_swing_clearance_radius", r.feet_swing_clearance_radius)?;
         if !(0.0..=1.0).contains(&r.gait_offset) {
             return Err(bad("rewards.gait_offset", r.gait_offset, "must be in [0, 1]"));
         }

@@ -546,13 +546,30 @@ impl VecEnv {
     }
 
     pub fn restore(&mut self, snap: &EnvState) -> Result<(), String> {
+        self.restore_with(snap, false).map(|_| ())
+    }
+
+    /// `restore` for a fork into a new run: the reward may differ from the snapshot's in what
+    /// leaves the simulated state and the stored scales alone (targets, gait clock, clearance;
+    /// not `rewards.scales` or `rewards.multiplied_terms`, which the snapshot carries per robot).
+    /// Returns the differences it let through, one per changed key.
+    pub fn restore_forking_rewards(&mut self, snap: &EnvState) -> Result<Vec<String>, String> {
+        self.restore_with(snap, true)
+    }
+
+    fn restore_with(&mut self, snap: &EnvState, fork_rewards: bool) -> Result<Vec<String>, String> {
         if snap.format != SNAPSHOT_FORMAT {
             return Err(format!("env snapshot format `{}`, expected `{SNAPSHOT_FORMAT}`", snap.format));
         }
         if snap.robots.len() != self.robots.len() {
             return Err(format!("env snapshot has {} robots, this env {}", snap.robots.len(), self.robots.len()));
         }
-        config_matches(&snap.config, &self.task.cfg)?;
+        let diffs = config_diffs(&snap.config, &self.task.cfg)?;
+        let forkable = |d: &String| fork_rewards && d.starts_with("env.rewards.") && !d.starts_with("env.rewards.scales.") && !d.starts_with("env.rewards.multiplied_terms");
+        let (allowed, refused): (Vec<String>, Vec<String>) = diffs.into_iter().partition(forkable);
+        if !refused.is_empty() {
+            return Err(format!("env snapshot was taken with a different env config: {}", refused.join("; ")));
+        }
         if snap.obs.len() != self.obs.len() || snap.critic_obs.len() != self.critic_obs.len() || snap.scales.len() != NUM_TERMS {
             return Err("env snapshot buffers do not match this env".into());
         }
@@ -570,7 +587,7 @@ impl VecEnv {
         self.task.fixed_command = snap.fixed_command;
         self.obs.clone_from(&snap.obs);
         self.critic_obs.clone_from(&snap.critic_obs);
-        Ok(())
+        Ok(allowed)
     }
 
     /// `state()` as JSON.
@@ -592,7 +609,18 @@ impl VecEnv {
 /// defaults, so a field added since the snapshot was taken (at its default) does not break the
 /// resume of an older run; the thread count is left out because stepping does not depend on it.
 /// A real difference is refused, naming each differing key.
+#[cfg(test)]
 fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
+    let diffs = config_diffs(stored, now)?;
+    if diffs.is_empty() {
+        return Ok(());
+    }
+    Err(format!("env snapshot was taken with a different env config: {}", diffs.join("; ")))
+}
+
+/// The keys in which the snapshot's env config differs from `now` (thread counts and model
+/// sharing aside: they do not change what is simulated).
+fn config_diffs(stored: &str, now: &EnvConfig) -> Result<Vec<String>, String> {
     let mut then: EnvConfig =
         serde_json::from_str(stored).map_err(|e| format!("env snapshot was taken with a different env config (it does not read as one today: {e})"))?;
     then.threads = now.threads;
@@ -600,10 +628,7 @@ fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
     let (a, b) = (serde_json::to_value(&then).expect("config serializes"), serde_json::to_value(now).expect("config serializes"));
     let mut diffs = Vec::new();
     json_diff("", &a, &b, &mut diffs);
-    if diffs.is_empty() {
-        return Ok(());
-    }
-    Err(format!("env snapshot was taken with a different env config: {}", diffs.join("; ")))
+    Ok(diffs)
 }
 
 /// Both sides serialize one `EnvConfig` (no maps in it), so their objects have the same keys;

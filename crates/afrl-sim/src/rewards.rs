@@ -109,7 +109,8 @@ pub struct RewardInputs<'a> {
     pub soft_limits: &'a [[f64; 2]; 12],
     pub policy_dt: f64,
     /// Per foot (left, right): net contact force (world), linear velocity (world), height of the
-    /// ankle_roll origin above the terrain.
+    /// ankle_roll origin above the terrain (under it, or the highest ground near it with
+    /// `feet_swing_clearance_radius`).
     pub foot_force: [[f64; 3]; 2],
     pub foot_vel: [[f64; 3]; 2],
     pub foot_height: [f64; 2],
@@ -126,6 +127,20 @@ pub struct RewardInputs<'a> {
 
 fn sq(x: f64) -> f64 {
     x * x
+}
+
+/// The highest ground within `radius` of (x, y): the point itself and eight points on the
+/// circle around it. What a swing foot must clear next to a riser, which the ground straight
+/// under it does not show until the foot is already over the step.
+pub fn highest_ground_near(height: impl Fn(f64, f64) -> f64, x: f64, y: f64, radius: f64) -> f64 {
+    let mut top = height(x, y);
+    if radius > 0.0 {
+        for k in 0..8 {
+            let a = k as f64 * std::f64::consts::FRAC_PI_4;
+            top = top.max(height(x + radius * a.cos(), y + radius * a.sin()));
+        }
+    }
+    top
 }
 
 /// Raw value of every term, in `ALL_TERMS` order.
@@ -215,6 +230,16 @@ impl AirTime {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_highest_ground_near_a_foot_sees_the_step_ahead_of_it() {
+        // A riser 0.15 m high at x = 1: everything at x >= 1 is the upper step.
+        let step = |x: f64, _y: f64| if x >= 1.0 { 0.15 } else { 0.0 };
+        assert_eq!(highest_ground_near(step, 0.9, 0.0, 0.0), 0.0);
+        assert_eq!(highest_ground_near(step, 0.9, 0.0, 0.15), 0.15);
+        assert_eq!(highest_ground_near(step, 0.8, 0.0, 0.15), 0.0);
+        assert_eq!(highest_ground_near(step, 1.2, 0.0, 0.15), 0.15);
+    }
 
     fn inputs<'a>(z: &'a [f64; 12], a: &'a [f32; 12], lim: &'a [[f64; 2]; 12]) -> RewardInputs<'a> {
         RewardInputs {

@@ -609,7 +609,8 @@ impl Robot {
         self.foot_force = foot_force;
         let foot_vel = layout.feet.map(|b| mj::body_linear_velocity(&self.data, b));
         let xpos = mj::view(&self.data).xpos();
-        let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - ctx.ground.height(xpos[3 * b], xpos[3 * b + 1]));
+        let radius = cfg.rewards.feet_swing_clearance_radius;
+        let foot_height = layout.feet.map(|b| xpos[3 * b + 2] - rewards::highest_ground_near(|x, y| ctx.ground.height(x, y), xpos[3 * b], xpos[3 * b + 1], radius));
         let ground_height = ctx.ground.height(base.pos[0], base.pos[1]);
         let stance = self.phase(cfg).map(|p| p < cfg.rewards.stance_fraction);
         let contact_z = foot_force.map(|f| f[2] > 1.0);

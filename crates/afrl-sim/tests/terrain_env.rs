@@ -231,6 +231,61 @@ fn the_swing_target_adds_the_rise_of_stairs_up() {
     }
 }
 
+/// feet_swing_height with `feet_swing_clearance_radius`: a swing foot is measured from the
+/// highest ground within the radius, so the reward changes by exactly scale × dt × Σ over swing
+/// feet of ((z − top − t)² − (z − under − t)²), and on flat ground not at all.
+#[test]
+fn the_swing_clearance_is_taken_over_the_highest_ground_near_the_foot() {
+    let actions: Vec<f32> = (0..4 * NUM_ACTIONS).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1).collect();
+    // A radius that reaches past the edge of the 3 m central platform the robots spawn on.
+    let radius = 1.6;
+    for spec in ["stairs:0.15", "flat"] {
+        let mut plain_cfg = on(spec);
+        plain_cfg.rewards.only_positive = false;
+        let mut near_cfg = plain_cfg.clone();
+        near_cfg.rewards.feet_swing_clearance_radius = radius;
+        let (target, scale, dt) = (plain_cfg.rewards.feet_swing_height_target, plain_cfg.rewards.scales.feet_swing_height, plain_cfg.sim.policy_dt());
+        let mut plain = VecEnv::new(plain_cfg, 4, 5).unwrap();
+        let mut near = VecEnv::new(near_cfg, 4, 5).unwrap();
+        let (mut swing_steps, mut raised) = (0, 0);
+        for _ in 0..80 {
+            plain.step(&actions).unwrap();
+            near.step(&actions).unwrap();
+            for r in 0..4 {
+                if plain.dones()[r] {
+                    continue;
+                }
+                let (feet, forces) = (plain.foot_positions(r), plain.foot_forces(r));
+                let mut want = 0.0;
+                for k in 0..2 {
+                    if forces[k].iter().map(|f| f * f).sum::<f64>().sqrt() > 1.0 {
+                        continue;
+                    }
+                    swing_steps += 1;
+                    let [x, y, z] = feet[k];
+                    let g = plain.ground();
+                    let under = g.height(x, y);
+                    let mut top = under;
+                    for j in 0..8 {
+                        let a = j as f64 * std::f64::consts::FRAC_PI_4;
+                        top = top.max(g.height(x + radius * a.cos(), y + radius * a.sin()));
+                    }
+                    raised += (top > under) as usize;
+                    want += (z - top - target).powi(2) - (z - under - target).powi(2);
+                }
+                let got = (near.rewards()[r] - plain.rewards()[r]) as f64;
+                assert!((got - scale * dt * want).abs() < 1e-5, "{spec}, robot {r}: reward changed by {got}, expected {}", scale * dt * want);
+            }
+        }
+        assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
+        if spec == "flat" {
+            assert_eq!(raised, 0);
+        } else {
+            assert!(raised > 0, "{spec}: no swing foot came within {radius} m of a riser");
+        }
+    }
+}
+
 /// A data-parallel process's share of the robots: robot `first + j` of a share is robot
 /// `first + j` of the whole population (terrain tile, start row, randomization, noise,
 /// commands), step after step, whatever the split.

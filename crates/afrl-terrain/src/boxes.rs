@@ -49,6 +49,15 @@ impl BoxTerrain {
         Ok(Self { rise, tread, steps: if rise > 0.0 { steps } else { 0 }, first_riser_x, down, landing, half_width: distance.abs().max(2.0) })
     }
 
+    /// The same staircase with its first riser `x` metres ahead of the origin; the landing
+    /// keeps its end where it was, and at least 3 m.
+    pub fn with_first_riser(mut self, x: f64) -> Self {
+        let end = self.first_riser_x + self.steps as f64 * self.tread + self.landing;
+        self.first_riser_x = x;
+        self.landing = (end - x - self.steps as f64 * self.tread).max(3.0);
+        self
+    }
+
     /// Height of the start platform the robot stands on (m).
     pub fn start_height(&self) -> f64 {
         if self.down {
@@ -138,5 +147,17 @@ mod tests {
         assert_eq!(up.steps_gained(100.0), 10);
         assert!(up.first_riser_x + 10.0 * 0.31 + up.landing >= 12.0, "the landing fits the walk");
         assert!(BoxTerrain::from_spec(&"slope:0.3".parse().unwrap(), 0.31, 10, 10.0).is_err());
+    }
+
+    #[test]
+    fn a_later_first_riser_moves_the_flight_and_keeps_the_end() {
+        let near = BoxTerrain::from_spec(&"stairs:0.15".parse().unwrap(), 0.31, 10, 10.0).unwrap();
+        let far = near.clone().with_first_riser(1.5);
+        assert_eq!(far.height_at(1.4), 0.0);
+        assert_eq!(far.height_at(1.6), 0.15);
+        assert_eq!(far.steps_gained(1.5 + 0.31 * 2.5), 3);
+        let end = |t: &BoxTerrain| t.first_riser_x + t.steps as f64 * t.tread + t.landing;
+        assert!((end(&far) - end(&near)).abs() < 1e-9);
+        assert!(far.landing >= 3.0);
     }
 }
