@@ -14,6 +14,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use mujoco_rs::prelude::MjModel;
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
@@ -61,6 +62,10 @@ pub struct Sim2SimArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Write trial 0's observation at every policy step as CSV (time, then the policy's inputs
+    /// in order), to compare with what afrl's env gives the same policy.
+    #[arg(long)]
+    obs_csv: Option<PathBuf>,
 }
 
 /// Where a trial starts, relative to the model's reference pose.
@@ -334,11 +339,19 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
     let model = scene(&xml_path, &terrain, a.strip_meshes, cfg.simulation_dt)?;
     check_model(&model, n, &xml_path)?;
     let mut outcomes = Vec::with_capacity(a.trials);
+    let mut obs_out = match &a.obs_csv {
+        Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?)),
+        None => None,
+    };
     for k in 0..a.trials {
         // Each trial's recurrent state starts from zero, as on a robot.
         policy.reset()?;
         let start = Start::of_trial(k, a.seed, a.tread);
-        outcomes.push((start, simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg), start)?));
+        let out = if k == 0 { obs_out.as_mut().map(|w| w as &mut dyn std::io::Write) } else { None };
+        outcomes.push((start, simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg), start, out)?));
+    }
+    if let (Some(w), Some(p)) = (obs_out.as_mut(), &a.obs_csv) {
+        std::io::Write::flush(w).with_context(|| format!("writing {}", p.display()))?;
     }
     let per_trial: Vec<TrialReport> = outcomes
         .iter()
@@ -419,10 +432,12 @@ impl Outcome {
     }
 }
 
-/// Terrain height under (x, y): a ray down from above, skipping the robot's own geoms.
+/// Terrain height under (x, y): a ray down from above, skipping the robot's own geoms. A ray
+/// that starts inside a geom meets its far side first, so each robot geom over the point can
+/// take two casts; under the pelvis of a model with visual geoms that is more than a dozen.
 fn ground_height(d: &mut mujoco_rs::prelude::MjData<&MjModel>, x: f64, y: f64, top: f64) -> f64 {
     let mut z = top;
-    for _ in 0..8 {
+    for _ in 0..256 {
         let (geom, dist) = d.ray(&[x, y, z], &[0.0, 0.0, -1.0], None, true, None, None);
         let Some(g) = geom else { return f64::NEG_INFINITY };
         let hit = z - dist;
@@ -435,7 +450,7 @@ fn ground_height(d: &mut mujoco_rs::prelude::MjData<&MjModel>, x: f64, y: f64, t
 }
 
 #[allow(clippy::too_many_arguments)]
-fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>, start: Start) -> Result<Outcome> {
+fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>, start: Start, mut obs_out: Option<&mut dyn std::io::Write>) -> Result<Outcome> {
     let n = cfg.num_actions;
     let mut d = model.make_data();
     // Unitree starts from the model's reference pose; a descending start stands on the platform.
@@ -497,6 +512,10 @@ fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terr
                 let h = ground_height(&mut d, x, y, qpos[2] + 1.0);
                 obs[cfg.num_obs + k] = ((qpos[2] - s.offset - h).clamp(-1.0, 1.0) * s.scale) as f32;
             }
+        }
+        if let Some(w) = obs_out.as_mut() {
+            let row: Vec<String> = obs.iter().map(|v| format!("{v:.5}")).collect();
+            writeln!(w, "{:.3},{}", counter as f64 * cfg.simulation_dt, row.join(","))?;
         }
         policy.act(&obs, &mut action)?;
         for j in 0..n {

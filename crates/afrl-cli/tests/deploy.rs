@@ -111,6 +111,30 @@ fn sim2sim_box_stairs_report_steps() {
     assert!(stderr.contains("no box version"), "{stderr}");
 }
 
+/// The height scan sim2sim gives a scan policy finds the ground through the robot's own geoms:
+/// on a plane every point reads the same, and none reads the clip value of a ray that never
+/// reached the ground (under the pelvis of afrl's G1 a ray passes a dozen visual geoms).
+#[test]
+fn sim2sim_height_scan_sees_the_plane_under_the_robot() {
+    let yaml = repo("configs/deploy/g1-afrl-mjcf.yaml");
+    let scan = write_actor(&actor(47 + 187, Some(16), 5), "scan-sim2sim.safetensors");
+    let csv = tmp("scan-obs.csv");
+    let (code, _, stderr) = afrl(&["sim2sim", "--deploy-yaml", yaml.to_str().unwrap(), "--policy", scan.to_str().unwrap(), "--terrain", "plane", "--seconds", "1", "--obs-csv", csv.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut rows = 0;
+    for line in text.lines() {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(v.len(), 1 + 47 + 187);
+        let scan = &v[48..];
+        let (lo, hi) = scan.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!(hi - lo < 1e-4, "t = {}: scan from {lo} to {hi} on a plane", v[0]);
+        assert!(hi < 4.999, "t = {}: a ray missed the ground ({hi})", v[0]);
+        rows += 1;
+    }
+    assert!(rows >= 5, "{rows} policy steps written");
+}
+
 #[test]
 fn sim2sim_trials_start_apart_and_trial_zero_is_unitrees_start() {
     let yaml = repo("configs/deploy/g1-afrl-mjcf.yaml");
