@@ -191,43 +191,52 @@ fn continues_bit_for_bit(cfg: EnvConfig) {
 }
 
 
+/// Steps an env on `spec` and a copy whose reward differs by `change`, with the same actions, and
+/// checks at every step, for every robot still up, that the reward differs by exactly
+/// scale × dt × Σ over swing feet of `delta(ground, foot, h − t)`, with `h` the foot's height over
+/// the ground under it and `t` the swing target. Returns the foot-steps in swing.
+fn check_swing_reward_change(spec: &str, robots: usize, change: impl Fn(&mut EnvConfig), mut delta: impl FnMut(&afrl_sim::ground::Ground, [f64; 3], f64) -> f64) -> usize {
+    let actions: Vec<f32> = (0..robots * NUM_ACTIONS).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1).collect();
+    let mut plain_cfg = on(spec);
+    plain_cfg.rewards.only_positive = false;
+    let mut changed_cfg = plain_cfg.clone();
+    change(&mut changed_cfg);
+    let (target, scale, dt) = (plain_cfg.rewards.feet_swing_height_target, plain_cfg.rewards.scales.feet_swing_height, plain_cfg.sim.policy_dt());
+    let mut plain = VecEnv::new(plain_cfg, robots, 5).unwrap();
+    let mut changed = VecEnv::new(changed_cfg, robots, 5).unwrap();
+    let mut swing_steps = 0;
+    for _ in 0..80 {
+        plain.step(&actions).unwrap();
+        changed.step(&actions).unwrap();
+        for r in 0..robots {
+            if plain.dones()[r] {
+                continue;
+            }
+            let (feet, forces) = (plain.foot_positions(r), plain.foot_forces(r));
+            let mut want = 0.0;
+            for k in 0..2 {
+                if forces[k].iter().map(|f| f * f).sum::<f64>().sqrt() > 1.0 {
+                    continue;
+                }
+                swing_steps += 1;
+                let off = feet[k][2] - plain.ground().height(feet[k][0], feet[k][1]) - target;
+                want += delta(plain.ground(), feet[k], off);
+            }
+            let got = (changed.rewards()[r] - plain.rewards()[r]) as f64;
+            assert!((got - scale * dt * want).abs() < 1e-5, "{spec}, robot {r}: reward changed by {got}, expected {}", scale * dt * want);
+        }
+    }
+    assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
+    swing_steps
+}
+
 /// feet_swing_height with `feet_swing_height_adds_rise`: on a stairs-up tile the target is the
 /// flat target plus the rise, so the reward changes by exactly scale × dt × Σ over swing feet of
 /// ((h − t − rise)² − (h − t)²); on tiles without a rise to climb it is the plain reward.
 #[test]
 fn the_swing_target_adds_the_rise_of_stairs_up() {
-    let actions: Vec<f32> = (0..2 * NUM_ACTIONS).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1).collect();
     for (spec, rise) in [("stairs:0.15", 0.15), ("straight-stairs:0.12", 0.12), ("stairs-down:0.15", 0.0), ("flat", 0.0)] {
-        let mut plain_cfg = on(spec);
-        plain_cfg.rewards.only_positive = false;
-        let mut raised_cfg = plain_cfg.clone();
-        raised_cfg.rewards.feet_swing_height_adds_rise = true;
-        let (target, scale, dt) = (plain_cfg.rewards.feet_swing_height_target, plain_cfg.rewards.scales.feet_swing_height, plain_cfg.sim.policy_dt());
-        let mut plain = VecEnv::new(plain_cfg, 2, 5).unwrap();
-        let mut raised = VecEnv::new(raised_cfg, 2, 5).unwrap();
-        let mut swing_steps = 0;
-        for _ in 0..80 {
-            plain.step(&actions).unwrap();
-            raised.step(&actions).unwrap();
-            for r in 0..2 {
-                if plain.dones()[r] {
-                    continue;
-                }
-                let (feet, forces) = (plain.foot_positions(r), plain.foot_forces(r));
-                let mut want = 0.0;
-                for k in 0..2 {
-                    if forces[k].iter().map(|f| f * f).sum::<f64>().sqrt() > 1.0 {
-                        continue;
-                    }
-                    swing_steps += 1;
-                    let h = feet[k][2] - plain.ground().height(feet[k][0], feet[k][1]);
-                    want += (h - target - rise).powi(2) - (h - target).powi(2);
-                }
-                let got = (raised.rewards()[r] - plain.rewards()[r]) as f64;
-                assert!((got - scale * dt * want).abs() < 1e-5, "{spec}, robot {r}: reward changed by {got}, expected {}", scale * dt * want);
-            }
-        }
-        assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
+        check_swing_reward_change(spec, 2, |c| c.rewards.feet_swing_height_adds_rise = true, |_, _, off| (off - rise).powi(2) - off.powi(2));
     }
 }
 
@@ -236,48 +245,21 @@ fn the_swing_target_adds_the_rise_of_stairs_up() {
 /// feet of ((z − top − t)² − (z − under − t)²), and on flat ground not at all.
 #[test]
 fn the_swing_clearance_is_taken_over_the_highest_ground_near_the_foot() {
-    let actions: Vec<f32> = (0..4 * NUM_ACTIONS).map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1).collect();
     // A radius that reaches past the edge of the 3 m central platform the robots spawn on.
     let radius = 1.6;
     for spec in ["stairs:0.15", "flat"] {
-        let mut plain_cfg = on(spec);
-        plain_cfg.rewards.only_positive = false;
-        let mut near_cfg = plain_cfg.clone();
-        near_cfg.rewards.feet_swing_clearance_radius = radius;
-        let (target, scale, dt) = (plain_cfg.rewards.feet_swing_height_target, plain_cfg.rewards.scales.feet_swing_height, plain_cfg.sim.policy_dt());
-        let mut plain = VecEnv::new(plain_cfg, 4, 5).unwrap();
-        let mut near = VecEnv::new(near_cfg, 4, 5).unwrap();
-        let (mut swing_steps, mut raised) = (0, 0);
-        for _ in 0..80 {
-            plain.step(&actions).unwrap();
-            near.step(&actions).unwrap();
-            for r in 0..4 {
-                if plain.dones()[r] {
-                    continue;
-                }
-                let (feet, forces) = (plain.foot_positions(r), plain.foot_forces(r));
-                let mut want = 0.0;
-                for k in 0..2 {
-                    if forces[k].iter().map(|f| f * f).sum::<f64>().sqrt() > 1.0 {
-                        continue;
-                    }
-                    swing_steps += 1;
-                    let [x, y, z] = feet[k];
-                    let g = plain.ground();
-                    let under = g.height(x, y);
-                    let mut top = under;
-                    for j in 0..8 {
-                        let a = j as f64 * std::f64::consts::FRAC_PI_4;
-                        top = top.max(g.height(x + radius * a.cos(), y + radius * a.sin()));
-                    }
-                    raised += (top > under) as usize;
-                    want += (z - top - target).powi(2) - (z - under - target).powi(2);
-                }
-                let got = (near.rewards()[r] - plain.rewards()[r]) as f64;
-                assert!((got - scale * dt * want).abs() < 1e-5, "{spec}, robot {r}: reward changed by {got}, expected {}", scale * dt * want);
+        let mut raised = 0;
+        check_swing_reward_change(spec, 4, |c| c.rewards.feet_swing_clearance_radius = radius, |g, [x, y, _], off| {
+            let under = g.height(x, y);
+            let mut top = under;
+            for j in 0..8 {
+                let a = j as f64 * std::f64::consts::FRAC_PI_4;
+                top = top.max(g.height(x + radius * a.cos(), y + radius * a.sin()));
             }
-        }
-        assert!(swing_steps > 10, "{spec}: the feet swung ({swing_steps} foot-steps)");
+            raised += (top > under) as usize;
+            // h − top − t = off − (top − under)
+            (off - (top - under)).powi(2) - off.powi(2)
+        });
         if spec == "flat" {
             assert_eq!(raised, 0);
         } else {
