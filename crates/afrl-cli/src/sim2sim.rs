@@ -347,11 +347,11 @@ pub fn run(a: Sim2SimArgs) -> Result<()> {
         // Each trial's recurrent state starts from zero, as on a robot.
         policy.reset()?;
         let start = Start::of_trial(k, a.seed, a.tread);
-        let out = if k == 0 { obs_out.as_mut().map(|w| w as &mut dyn std::io::Write) } else { None };
+        let out = if k == 0 { obs_out.as_mut().map(|w| w as &mut dyn Write) } else { None };
         outcomes.push((start, simulate(&model, &cfg, &mut policy, &terrain, cmd, seconds, height_scan.then_some(&scan_cfg), start, out)?));
     }
     if let (Some(w), Some(p)) = (obs_out.as_mut(), &a.obs_csv) {
-        std::io::Write::flush(w).with_context(|| format!("writing {}", p.display()))?;
+        w.flush().with_context(|| format!("writing {}", p.display()))?;
     }
     let per_trial: Vec<TrialReport> = outcomes
         .iter()
@@ -450,7 +450,7 @@ fn ground_height(d: &mut mujoco_rs::prelude::MjData<&MjModel>, x: f64, y: f64, t
 }
 
 #[allow(clippy::too_many_arguments)]
-fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>, start: Start, mut obs_out: Option<&mut dyn std::io::Write>) -> Result<Outcome> {
+fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terrain: &BoxTerrain, cmd: [f64; 3], seconds: f64, scan: Option<&afrl_sim::config::HeightScanConfig>, start: Start, mut obs_out: Option<&mut dyn Write>) -> Result<Outcome> {
     let n = cfg.num_actions;
     let mut d = model.make_data();
     // Unitree starts from the model's reference pose; a descending start stands on the platform.

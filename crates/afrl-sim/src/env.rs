@@ -605,21 +605,11 @@ impl VecEnv {
     }
 }
 
-/// Whether a snapshot's env config is this env's. The stored config is read with today's
-/// defaults, so a field added since the snapshot was taken (at its default) does not break the
-/// resume of an older run; the thread count is left out because stepping does not depend on it.
-/// A real difference is refused, naming each differing key.
-#[cfg(test)]
-fn config_matches(stored: &str, now: &EnvConfig) -> Result<(), String> {
-    let diffs = config_diffs(stored, now)?;
-    if diffs.is_empty() {
-        return Ok(());
-    }
-    Err(format!("env snapshot was taken with a different env config: {}", diffs.join("; ")))
-}
-
-/// The keys in which the snapshot's env config differs from `now` (thread counts and model
-/// sharing aside: they do not change what is simulated).
+/// Where a snapshot's env config differs from this env's, one entry per differing key (the
+/// restore refuses them, or lets reward settings through for a fork). The stored config is read
+/// with today's defaults, so a field added since the snapshot was taken (at its default) does not
+/// break the resume of an older run; thread counts and model sharing are left out because what is
+/// simulated does not depend on them.
 fn config_diffs(stored: &str, now: &EnvConfig) -> Result<Vec<String>, String> {
     let mut then: EnvConfig =
         serde_json::from_str(stored).map_err(|e| format!("env snapshot was taken with a different env config (it does not read as one today: {e})"))?;
@@ -655,15 +645,15 @@ mod snapshot_config_tests {
         let now = EnvConfig { threads: 2, ..EnvConfig::default() };
         let mut old = serde_json::to_value(EnvConfig::default()).unwrap();
         old["rewards"].as_object_mut().unwrap().remove("feet_swing_height_adds_rise").expect("the field exists today");
-        config_matches(&old.to_string(), &now).unwrap();
+        assert_eq!(config_diffs(&old.to_string(), &now).unwrap(), Vec::<String>::new());
     }
 
     #[test]
     fn a_changed_value_is_refused_by_name() {
         let mut then = EnvConfig::default();
         then.sim.ground_friction = 0.5;
-        let err = config_matches(&serde_json::to_string(&then).unwrap(), &EnvConfig::default()).unwrap_err();
-        assert!(err.contains("env.sim.ground_friction = 0.5 in the snapshot, 1.0 now"), "{err}");
+        let diffs = config_diffs(&serde_json::to_string(&then).unwrap(), &EnvConfig::default()).unwrap();
+        assert_eq!(diffs, ["env.sim.ground_friction = 0.5 in the snapshot, 1.0 now"]);
     }
 }
 

@@ -251,11 +251,7 @@ fn the_swing_clearance_is_taken_over_the_highest_ground_near_the_foot() {
         let mut raised = 0;
         check_swing_reward_change(spec, 4, |c| c.rewards.feet_swing_clearance_radius = radius, |g, [x, y, _], off| {
             let under = g.height(x, y);
-            let mut top = under;
-            for j in 0..8 {
-                let a = j as f64 * std::f64::consts::FRAC_PI_4;
-                top = top.max(g.height(x + radius * a.cos(), y + radius * a.sin()));
-            }
+            let top = afrl_sim::rewards::highest_ground_near(|x, y| g.height(x, y), x, y, radius);
             raised += (top > under) as usize;
             // h − top − t = off − (top − under)
             (off - (top - under)).powi(2) - off.powi(2)
