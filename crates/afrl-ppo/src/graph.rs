@@ -1,6 +1,7 @@
 //! The actor-critic and the PPO loss as a burn autodiff graph, built from the flat parameters
 //! for one gradient step.
 
+use std::borrow::Cow;
 use std::cell::RefCell;
 
 use burn::tensor::{activation, Device, Int, Tensor, TensorData};
@@ -26,7 +27,8 @@ pub enum LstmImpl {
 struct FusedRun<'a> {
     net: NetSpec,
     tape: fused::NetTape,
-    x: &'a [f32],
+    /// The input, read again by the backward: the mini-batch's own, or a half of it.
+    x: Cow<'a, [f32]>,
     out: Tensor<2>,
 }
 
@@ -92,7 +94,7 @@ impl<'a> Graph<'a> {
         }
         let runs = self.fused.borrow();
         let items: Vec<BackwardItem> =
-            runs.iter().map(|r| (&r.net, &r.tape, r.x, r.out.grad(&grads).map(to_vec))).collect();
+            runs.iter().map(|r| (&r.net, &r.tape, r.x.as_ref(), r.out.grad(&grads).map(to_vec))).collect();
         let params = &self.params;
         let back = |k: usize| {
             let mut g = vec![0.0f32; spec.total];
@@ -157,30 +159,64 @@ impl<'a> Graph<'a> {
     fn fused_pair(&self, spec: &ModelSpec, t_len: usize, n_seq: usize, obs: &'a [f32], mem_a: &Option<(Vec<f32>, Vec<f32>)>, critic_obs: &'a [f32], mem_c: &Option<(Vec<f32>, Vec<f32>)>) -> (Tensor<2>, Tensor<2>) {
         let p = &self.params;
         let run = |net: &NetSpec, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>| {
-            let (h0, c0) = match m {
-                Some((h, c)) => (Some(h.as_slice()), Some(c.as_slice())),
-                None => (None, None),
-            };
+            let (h0, c0) = memory(m);
             fused::forward(spec, p, net, x, t_len, n_seq, h0, c0)
         };
         let (ta, tc) = join_halves(|| run(&spec.actor, obs, mem_a), || run(&spec.critic, critic_obs, mem_c));
-        let a = self.fused_leaf(&spec.actor, ta, obs, t_len * n_seq);
-        let c = self.fused_leaf(&spec.critic, tc, critic_obs, t_len * n_seq);
+        let a = self.fused_leaf(&spec.actor, ta, Cow::Borrowed(obs), t_len * n_seq);
+        let c = self.fused_leaf(&spec.critic, tc, Cow::Borrowed(critic_obs), t_len * n_seq);
         (a, c)
     }
 
-    /// One network forward through the fused kernels (CPU path).
-    fn fused_one(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>) -> Tensor<2> {
-        let (h0, c0) = match m {
-            Some((h, c)) => (Some(h.as_slice()), Some(c.as_slice())),
-            None => (None, None),
+    /// One network alone (the mirror loss's extra actor pass) through the fused kernels, its
+    /// sequences split in two halves that run side by side, each on its own half of the threads.
+    /// A single pass would make both threads meet at every one of its small sequential steps;
+    /// the halves are independent (an LSTM sequence depends only on itself), and their backward
+    /// passes pair up the same way in `gradients`. Returns the output rows `rows` of the
+    /// `t_len × n_seq` time-major batch.
+    #[allow(clippy::too_many_arguments)]
+    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, rows: &[i64]) -> Tensor<2> {
+        let half = n_seq / 2;
+        let width = x.len() / (t_len * n_seq);
+        let take_rows = |out: Tensor<2>, order: Vec<i64>| {
+            let n = order.len();
+            out.select(0, Tensor::<1, Int>::from_data(TensorData::new(order, [n]), &self.device))
         };
-        let tape = fused::forward(spec, &self.params, net, x, t_len, n_seq, h0, c0);
-        self.fused_leaf(net, tape, x, t_len * n_seq)
+        let part = |lo: usize, hi: usize| {
+            let mut xs = Vec::with_capacity(t_len * (hi - lo) * width);
+            for t in 0..t_len {
+                xs.extend_from_slice(&x[(t * n_seq + lo) * width..(t * n_seq + hi) * width]);
+            }
+            let mem = m.as_ref().map(|(h, c)| {
+                let hd = h.len() / n_seq;
+                (h[lo * hd..hi * hd].to_vec(), c[lo * hd..hi * hd].to_vec())
+            });
+            (xs, mem)
+        };
+        let p = &self.params;
+        let run = |x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, k: usize| {
+            let (h0, c0) = memory(m);
+            fused::forward(spec, p, net, x, t_len, k, h0, c0)
+        };
+        if half == 0 {
+            let out = self.fused_leaf(net, run(x, m, n_seq), Cow::Owned(x.to_vec()), t_len * n_seq);
+            return take_rows(out, rows.to_vec());
+        }
+        let ((xa, ma), (xb, mb)) = (part(0, half), part(half, n_seq));
+        let (ta, tb) = join_halves(|| run(&xa, &ma, half), || run(&xb, &mb, n_seq - half));
+        let a = self.fused_leaf(net, ta, Cow::Owned(xa), t_len * half);
+        let b = self.fused_leaf(net, tb, Cow::Owned(xb), t_len * (n_seq - half));
+        // Row t·n_seq + s of the batch is row t·half + s of the first half (s < half), or row
+        // t·(n_seq − half) + s − half of the second, which follows the first's t_len·half rows.
+        let at = |r: i64| {
+            let (t, s) = (r as usize / n_seq, r as usize % n_seq);
+            (if s < half { t * half + s } else { t_len * half + t * (n_seq - half) + s - half }) as i64
+        };
+        take_rows(Tensor::cat(vec![a, b], 0), rows.iter().map(|&r| at(r)).collect())
     }
 
     /// A fused run's output as a burn leaf; `gradients` takes its gradient back through the tape.
-    fn fused_leaf(&self, net: &NetSpec, tape: fused::NetTape, x: &'a [f32], rows: usize) -> Tensor<2> {
+    fn fused_leaf(&self, net: &NetSpec, tape: fused::NetTape, x: Cow<'a, [f32]>, rows: usize) -> Tensor<2> {
         let mut out = tensor2(&self.device, &tape.out, rows, net.output);
         if self.device.is_autodiff() {
             out = out.require_grad();
@@ -205,6 +241,14 @@ pub struct Loss {
     /// New action means `[n × A]` (row order of the mini-batch), for the KL estimate.
     pub mu: Vec<f32>,
     pub sigma: Vec<f32>,
+}
+
+/// A network's starting memory `(h0, c0)` as the fused kernels take it.
+fn memory(m: &Option<(Vec<f32>, Vec<f32>)>) -> (Option<&[f32]>, Option<&[f32]>) {
+    match m {
+        Some((h, c)) => (Some(h.as_slice()), Some(c.as_slice())),
+        None => (None, None),
+    }
 }
 
 fn mem(device: &Device, m: &Option<(Vec<f32>, Vec<f32>)>, n: usize) -> Option<(Tensor<2>, Tensor<2>)> {
@@ -239,14 +283,14 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
     // of its mean on the original, the latter held fixed, so only the mirrored pass learns.
     let mu_vec = to_vec(mu.clone().detach());
     let mirror = mb.action_map.as_ref().map(|map| {
-        let mu_m_all = if g.lstm_impl == LstmImpl::Fused {
-            g.fused_one(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a)
+        let mu_m = if g.lstm_impl == LstmImpl::Fused {
+            g.fused_one_by_halves(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a, &mb.rows)
         } else {
             let x = tensor2(dev, &mb.mirror_obs, rows_total, d.num_obs);
-            g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq))
+            g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq)).select(0, rows)
         };
         let target = mirror_rows(map, &mu_vec);
-        (mu_m_all.select(0, rows) - tensor2(dev, &target, n, d.num_actions)).square().mean()
+        (mu_m - tensor2(dev, &target, n, d.num_actions)).square().mean()
     });
 
     let std = g.std(spec);

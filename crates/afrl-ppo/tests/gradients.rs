@@ -123,24 +123,28 @@ fn fused_networks_equal_burn_networks() {
     }
 }
 
-/// The same with the mirror loss on: its extra actor pass agrees between the two paths.
+/// The same with the mirror loss on: its extra actor pass, which the fused path runs as two
+/// halves of the batch's sequences, agrees between the two paths for batches of 8, 7 and 1
+/// environments (their sequences are cut at episode ends, so the counts vary).
 #[test]
 fn fused_networks_equal_burn_networks_with_the_mirror_loss() {
-    fused_vs_burn_with(Arch::Lstm, true);
+    for envs in [4..12, 4..11, 4..5] {
+        fused_vs_burn_with(Arch::Lstm, true, envs);
+    }
 }
 
 fn fused_vs_burn(arch: Arch) {
-    fused_vs_burn_with(arch, false);
+    fused_vs_burn_with(arch, false, 4..12);
 }
 
-fn fused_vs_burn_with(arch: Arch, mirror_loss: bool) {
+fn fused_vs_burn_with(arch: Arch, mirror_loss: bool, envs: std::ops::Range<usize>) {
     let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
     let policy = afrl_ppo::PolicyConfig { arch, ..afrl_ppo::PolicyConfig::default() };
     let spec = ModelSpec::new(dims, &policy).unwrap();
     let mut rng = Pcg64::seed_from_u64(8);
     let params = spec.init(&mut rng);
     let storage = filled_storage(&spec, &params, 24, 16, 4);
-    let mut mb = if arch == Arch::Lstm { storage.recurrent_batch(4..12) } else { storage.flat_batch(&(0..200).collect::<Vec<_>>()) };
+    let mut mb = if arch == Arch::Lstm { storage.recurrent_batch(envs) } else { storage.flat_batch(&(0..200).collect::<Vec<_>>()) };
     if mirror_loss {
         // Any signed permutations do for the comparison: reverse the inputs, flip some signs.
         let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 3 == 0 { -1.0 } else { 1.0 }).collect() };
