@@ -93,6 +93,11 @@ fn config_errors_name_the_key() {
     let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", range.to_str().unwrap(), "--seconds", "1"]);
     assert_ne!(code, 0);
     assert!(err.contains("domain_rand.friction_range"), "{err}");
+    let solver = tmp("solver.toml");
+    std::fs::write(&solver, "[env.sim]\nsolver_iterations = 0\n").unwrap();
+    let (code, _, err) = afrl(&["play", "--policy", p.to_str().unwrap(), "--config", solver.to_str().unwrap(), "--seconds", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("sim.solver_iterations"), "{err}");
     let (code, _, err) = afrl(&["bench", "env", "--robots", "2", "--steps", "1", "--decimation", "0"]);
     assert_ne!(code, 0);
     assert!(err.contains("sim.decimation"), "{err}");

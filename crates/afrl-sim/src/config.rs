@@ -58,11 +58,18 @@ pub struct SimConfig {
     pub decimation: usize,
     /// Sliding friction of the ground (the paper: 1.0).
     pub ground_friction: f64,
+    /// MuJoCo's constraint solver (Newton): most iterations per physics step, most line-search
+    /// iterations per solver iteration, and the relative improvement below which it stops.
+    /// The defaults are MuJoCo's own; fewer iterations trade constraint accuracy for speed, as
+    /// MuJoCo Playground's locomotion scenes do.
+    pub solver_iterations: usize,
+    pub solver_ls_iterations: usize,
+    pub solver_tolerance: f64,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.005, decimation: 4, ground_friction: 1.0 }
+        Self { dt: 0.005, decimation: 4, ground_friction: 1.0, solver_iterations: 100, solver_ls_iterations: 50, solver_tolerance: 1e-8 }
     }
 }
 
@@ -464,6 +471,13 @@ impl EnvConfig {
             return Err(bad("sim.decimation", self.sim.decimation, "must be in 1..=100"));
         }
         non_negative("sim.ground_friction", self.sim.ground_friction)?;
+        if self.sim.solver_iterations == 0 || self.sim.solver_iterations > 1000 {
+            return Err(bad("sim.solver_iterations", self.sim.solver_iterations, "must be in 1..=1000"));
+        }
+        if self.sim.solver_ls_iterations == 0 || self.sim.solver_ls_iterations > 1000 {
+            return Err(bad("sim.solver_ls_iterations", self.sim.solver_ls_iterations, "must be in 1..=1000"));
+        }
+        non_negative("sim.solver_tolerance", self.sim.solver_tolerance)?;
         positive("episode_length_s", self.episode_length_s)?;
         if self.episode_length_s < self.sim.policy_dt() {
             return Err(bad("episode_length_s", self.episode_length_s, "must be at least one policy step"));

@@ -115,7 +115,14 @@ pub fn build_ground(cfg: &EnvConfig) -> Result<Ground, EnvError> {
 /// Compiles the G1 model on the given ground.
 pub fn build_model_on(cfg: &EnvConfig, ground: &Ground) -> Result<MjModel, EnvError> {
     let (assets, geom) = ground.mjcf(cfg.sim.ground_friction);
-    let xml = g1_mjcf_with_ground(&ModelOptions { timestep: cfg.sim.dt, floor_friction: cfg.sim.ground_friction }, &assets, &geom);
+    let opts = ModelOptions {
+        timestep: cfg.sim.dt,
+        floor_friction: cfg.sim.ground_friction,
+        solver_iterations: cfg.sim.solver_iterations,
+        solver_ls_iterations: cfg.sim.solver_ls_iterations,
+        solver_tolerance: cfg.sim.solver_tolerance,
+    };
+    let xml = g1_mjcf_with_ground(&opts, &assets, &geom);
     Ok(mj::compile(&xml)?)
 }
 

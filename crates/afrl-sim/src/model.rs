@@ -84,11 +84,15 @@ pub struct ModelOptions {
     pub timestep: f64,
     /// Sliding friction of the floor.
     pub floor_friction: f64,
+    /// MuJoCo's `iterations`, `ls_iterations` and `tolerance` (defaults: MuJoCo's).
+    pub solver_iterations: usize,
+    pub solver_ls_iterations: usize,
+    pub solver_tolerance: f64,
 }
 
 impl Default for ModelOptions {
     fn default() -> Self {
-        Self { timestep: 0.005, floor_friction: 1.0 }
+        Self { timestep: 0.005, floor_friction: 1.0, solver_iterations: 100, solver_ls_iterations: 50, solver_tolerance: 1e-8 }
     }
 }
 
@@ -222,7 +226,7 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
        5 cm cell boundary of a heightfield, horizontal and in opposing pairs, which trip a walker
        within 3 m on a flat heightfield (issue 8). Only ground-heightfield pairs use CCD here;
        plane contacts are analytic and unchanged. -->
-  <option timestep="{ts}"><flag nativeccd="disable"/></option>
+  <option timestep="{ts}" iterations="{iterations}" ls_iterations="{ls_iterations}" tolerance="{tolerance:e}"><flag nativeccd="disable"/></option>
   <size memory="1M"/>
   <asset>
     {assets}
@@ -257,6 +261,9 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
 </mujoco>
 "#,
         ts = opts.timestep,
+        iterations = opts.solver_iterations,
+        ls_iterations = opts.solver_ls_iterations,
+        tolerance = opts.solver_tolerance,
         spawn = SPAWN_HEIGHT,
         left = leg(&LEFT),
         right = leg(&RIGHT),

@@ -110,3 +110,18 @@ fn leg_masses_match_the_sheet() {
     let pelvis = mv.body_mass()[mj::name2id(d.model(), mj::OBJ_BODY, "pelvis").unwrap()];
     assert_eq!(pelvis, 17.7349);
 }
+
+/// The solver settings reach the compiled model, and their defaults are MuJoCo's own (so that
+/// every earlier run's physics is unchanged).
+#[test]
+fn solver_settings_reach_the_model_and_default_to_mujocos() {
+    let plain = mj::compile(r#"<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>"#).unwrap();
+    let ours = mj::compile(&g1_mjcf(&ModelOptions::default())).unwrap();
+    let (p, o) = (&plain.ffi().opt, &ours.ffi().opt);
+    assert_eq!((o.iterations, o.ls_iterations), (p.iterations, p.ls_iterations));
+    assert_eq!(o.tolerance.to_bits(), p.tolerance.to_bits());
+    let opts = ModelOptions { solver_iterations: 7, solver_ls_iterations: 9, solver_tolerance: 1e-6, ..Default::default() };
+    let fewer = mj::compile(&g1_mjcf(&opts)).unwrap();
+    let f = &fewer.ffi().opt;
+    assert_eq!((f.iterations, f.ls_iterations, f.tolerance), (7, 9, 1e-6));
+}
