@@ -8,9 +8,10 @@
 # VARIANT: default, or features joined by "+": symmetry (the mirrored twins of
 # `ppo.symmetry = "augment"`), mirror-loss (`ppo.symmetry = "mirror-loss"`), buckets16
 # (`env.domain_rand.buckets = 16`: robots share one MuJoCo model per bucket), robotsN
-# (`train.num_robots = N` instead of 1024); e.g. mirror-loss+buckets16. Runs go to runs/ttw-VARIANT-sSEED ("+" written as "_");
-# rerunning after a kill resumes from the last checkpoint. One JSON line per run is appended to
-# runs/time-to-walk-study.jsonl (the rows of docs/results/training-speed.json).
+# (`train.num_robots = N` instead of 1024); e.g. mirror-loss+buckets16. Runs go to
+# runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
+# checkpoint. One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
+# docs/results/training-speed.json).
 #
 # The criterion: survival >= 0.95 and mean forward speed >= 0.4 m/s at command 0.5 m/s, 20 s,
 # nominal robots. In training it is evaluated every 25 iterations on 20 robots (about 4 % of the
@@ -83,10 +84,9 @@ while :; do
   play=$("$BIN" play --policy "$DIR/checkpoints/model_$met.safetensors" --cmd 0.5,0,0 --seconds 20 --robots 100 --json)
   if python3 -c 'import json,sys; p=json.loads(sys.argv[1]); sys.exit(0 if p["survival_rate"]>=float(sys.argv[2]) and p["mean_vx_mps"]>=float(sys.argv[3]) else 1)' "$play" "$SURVIVAL" "$MIN_VX"; then
     python3 - "$DIR/scalars.jsonl" "$met" "$VARIANT" "$SEED" "$RUN" "$play" >> runs/time-to-walk-study.jsonl <<'PY'
-import json, os, platform, sys
+import json, os, platform, sys, tomllib
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
 row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
-import tomllib
 robots = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))["train"]["num_robots"]
 cpus = os.cpu_count()
 print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": "augment" if "symmetry" in variant.split("+") else "mirror-loss" if "mirror-loss" in variant.split("+") else "none",

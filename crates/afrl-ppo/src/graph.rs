@@ -175,7 +175,7 @@ impl<'a> Graph<'a> {
     /// passes pair up the same way in `gradients`. Returns the output rows `rows` of the
     /// `t_len × n_seq` time-major batch.
     #[allow(clippy::too_many_arguments)]
-    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, rows: &[i64]) -> Tensor<2> {
+    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>, rows: &[i64]) -> Tensor<2> {
         let half = n_seq / 2;
         let width = x.len() / (t_len * n_seq);
         let take_rows = |out: Tensor<2>, order: Vec<i64>| {
@@ -199,7 +199,7 @@ impl<'a> Graph<'a> {
             fused::forward(spec, p, net, x, t_len, k, h0, c0)
         };
         if half == 0 {
-            let out = self.fused_leaf(net, run(x, m, n_seq), Cow::Owned(x.to_vec()), t_len * n_seq);
+            let out = self.fused_leaf(net, run(x, m, n_seq), Cow::Borrowed(x), t_len * n_seq);
             return take_rows(out, rows.to_vec());
         }
         let ((xa, ma), (xb, mb)) = (part(0, half), part(half, n_seq));

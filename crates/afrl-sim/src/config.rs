@@ -69,7 +69,15 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.005, decimation: 4, ground_friction: 1.0, solver_iterations: 100, solver_ls_iterations: 50, solver_tolerance: 1e-8 }
+        let mujoco = crate::model::ModelOptions::default();
+        Self {
+            dt: 0.005,
+            decimation: 4,
+            ground_friction: 1.0,
+            solver_iterations: mujoco.solver_iterations,
+            solver_ls_iterations: mujoco.solver_ls_iterations,
+            solver_tolerance: mujoco.solver_tolerance,
+        }
     }
 }
 
@@ -471,11 +479,10 @@ impl EnvConfig {
             return Err(bad("sim.decimation", self.sim.decimation, "must be in 1..=100"));
         }
         non_negative("sim.ground_friction", self.sim.ground_friction)?;
-        if self.sim.solver_iterations == 0 || self.sim.solver_iterations > 1000 {
-            return Err(bad("sim.solver_iterations", self.sim.solver_iterations, "must be in 1..=1000"));
-        }
-        if self.sim.solver_ls_iterations == 0 || self.sim.solver_ls_iterations > 1000 {
-            return Err(bad("sim.solver_ls_iterations", self.sim.solver_ls_iterations, "must be in 1..=1000"));
+        for (key, n) in [("sim.solver_iterations", self.sim.solver_iterations), ("sim.solver_ls_iterations", self.sim.solver_ls_iterations)] {
+            if !(1..=1000).contains(&n) {
+                return Err(bad(key, n, "must be in 1..=1000"));
+            }
         }
         non_negative("sim.solver_tolerance", self.sim.solver_tolerance)?;
         positive("episode_length_s", self.episode_length_s)?;

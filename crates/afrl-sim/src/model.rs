@@ -84,7 +84,8 @@ pub struct ModelOptions {
     pub timestep: f64,
     /// Sliding friction of the floor.
     pub floor_friction: f64,
-    /// MuJoCo's `iterations`, `ls_iterations` and `tolerance` (defaults: MuJoCo's).
+    /// MuJoCo's `iterations`, `ls_iterations` and `tolerance`; the defaults are MuJoCo's own,
+    /// and `SimConfig`'s defaults are taken from here.
     pub solver_iterations: usize,
     pub solver_ls_iterations: usize,
     pub solver_tolerance: f64,
