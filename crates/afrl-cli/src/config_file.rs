@@ -5,13 +5,40 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ConfigFile {
     pub train: TrainConfig,
     pub env: afrl_sim::EnvConfig,
     pub ppo: afrl_ppo::PpoConfig,
     pub method: MethodConfig,
+}
+
+/// The G1 task's own default of `ppo.symmetry`. The learner's generic default stays `none` (it
+/// knows nothing of robots, and an env may have no mirror maps); the G1 has them, and the
+/// mirrored twins halved its time to walk (median of 2 seeds 18.9 min against 33.5 min without,
+/// `docs/results/training-speed.md`). A file or `--set` that names `ppo.symmetry` wins.
+pub const TASK_SYMMETRY: afrl_ppo::Symmetry = afrl_ppo::Symmetry::Augment;
+
+impl Default for ConfigFile {
+    fn default() -> Self {
+        let ppo = afrl_ppo::PpoConfig { symmetry: TASK_SYMMETRY, ..Default::default() };
+        Self { train: TrainConfig::default(), env: afrl_sim::EnvConfig::default(), ppo, method: MethodConfig::default() }
+    }
+}
+
+/// Fills in the task defaults that differ from the learner's where the document leaves them out.
+/// Serde alone cannot: a `[ppo]` table that is present takes its missing keys from
+/// `PpoConfig::default()`, not from `ConfigFile::default()`.
+fn apply_task_defaults(doc: &mut toml::Table) {
+    let ppo = doc.entry("ppo").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    // Not a table: left for the schema check to report.
+    if let Some(t) = ppo.as_table_mut() {
+        if !t.contains_key("symmetry") {
+            let name = toml::Value::try_from(TASK_SYMMETRY).expect("a symmetry serializes as a string");
+            t.insert("symmetry".into(), name);
+        }
+    }
 }
 
 /// The AF-RL method's parts (paper section 3): `[method.supervisor]` and
@@ -155,6 +182,7 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
         None => toml::Table::new(),
     };
     apply_sets(&mut doc, sets)?;
+    apply_task_defaults(&mut doc);
     let where_ = || path.map_or("in the built-in config".to_string(), |p| format!("in config file {}", p.display()));
     let cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
     cfg.validate().with_context(where_)?;
@@ -172,4 +200,55 @@ pub fn load(path: Option<&Path>) -> Result<ConfigFile> {
 
 pub fn env_config(path: Option<&Path>) -> Result<afrl_sim::EnvConfig> {
     Ok(load(path)?.env)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use afrl_ppo::Symmetry;
+
+    fn load_text(text: &str, sets: &[&str]) -> Result<ConfigFile> {
+        let dir = std::env::temp_dir().join(format!("afrl-config-test-{}-{}", std::process::id(), text.len()));
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join("c.toml");
+        std::fs::write(&path, text)?;
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = load_with_sets(Some(&path), &sets);
+        std::fs::remove_dir_all(&dir)?;
+        cfg
+    }
+
+    #[test]
+    fn the_g1_task_defaults_to_the_mirrored_twins_unless_a_file_or_set_names_symmetry() {
+        assert_eq!(load(None).unwrap().ppo.symmetry, Symmetry::Augment);
+        assert_eq!(ConfigFile::default().ppo.symmetry, Symmetry::Augment);
+        // A [ppo] table without the key still gets the task's default, not the learner's.
+        assert_eq!(load_text("[ppo]\ngamma = 0.98\n", &[]).unwrap().ppo.symmetry, Symmetry::Augment);
+        assert_eq!(load_text("[ppo]\nsymmetry = \"none\"\n", &[]).unwrap().ppo.symmetry, Symmetry::None);
+        assert_eq!(load_text("[ppo]\nsymmetry = \"none\"\n", &["ppo.symmetry=mirror-loss"]).unwrap().ppo.symmetry, Symmetry::MirrorLoss);
+        assert_eq!(load_with_sets(None, &["ppo.symmetry=none".into()]).unwrap().ppo.symmetry, Symmetry::None);
+        // The learner's own default is unchanged.
+        assert_eq!(afrl_ppo::PpoConfig::default().symmetry, Symmetry::None);
+        // A bad value is still reported by the schema, with the key.
+        let e = format!("{:#}", load_text("ppo = 3\n", &[]).unwrap_err());
+        assert!(e.contains("ppo"), "{e}");
+    }
+
+    #[test]
+    fn every_shipped_config_pins_symmetry_as_its_recorded_runs_used() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        let mut n = 0;
+        for sub in ["", "ablation", "ablation-fork", "af-rl"] {
+            for e in std::fs::read_dir(root.join(sub)).unwrap().flatten() {
+                let p = e.path();
+                if p.extension().is_some_and(|x| x == "toml") {
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    assert!(text.lines().any(|l| l.trim_start().starts_with("symmetry")), "{} leaves ppo.symmetry to the task default", p.display());
+                    load(Some(&p)).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+                    n += 1;
+                }
+            }
+        }
+        assert!(n >= 20, "found only {n} configs");
+    }
 }
