@@ -5,8 +5,9 @@
 #
 #   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
 #
-# VARIANT: default, or features joined by "+": symmetry (the mirrored twins of
-# `ppo.symmetry = "augment"`), mirror-loss (`ppo.symmetry = "mirror-loss"`), buckets16
+# VARIANT: default (since session 15 the G1 task's default has `ppo.symmetry = "augment"`), or
+# features joined by "+": plain (`ppo.symmetry = "none"`, the default before session 15), symmetry
+# (the mirrored twins of `ppo.symmetry = "augment"`), mirror-loss (`ppo.symmetry = "mirror-loss"`), buckets16
 # (`env.domain_rand.buckets = 16`: robots share one MuJoCo model per bucket), robotsN
 # (`train.num_robots = N` instead of 1024); e.g. mirror-loss+buckets16. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
@@ -19,7 +20,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, or symmetry, mirror-loss, buckets16, robotsN joined by +}
+VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, buckets16, robotsN joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -28,17 +29,18 @@ DIR=runs/$RUN
 # The walking criterion, used both on the in-training evaluation and on the 100-robot check.
 SURVIVAL=0.95
 MIN_VX=0.4
-# A variant is "default" or features joined by "+": symmetry, mirror-loss, buckets16, robotsN.
+# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, buckets16, robotsN.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
   IFS=+ read -r -a FEATURES <<< "$VARIANT"
   for f in "${FEATURES[@]}"; do
     case $f in
+      plain) EXTRA+=(--set ppo.symmetry=none) ;;
       symmetry) EXTRA+=(--set ppo.symmetry=augment) ;;
       mirror-loss) EXTRA+=(--set ppo.symmetry=mirror-loss) ;;
       buckets16) EXTRA+=(--set env.domain_rand.buckets=16) ;;
       robots[0-9]*) EXTRA+=(--set train.num_robots=${f#robots}) ;;
-      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or symmetry, mirror-loss, buckets16, robotsN joined by +)" >&2; exit 2 ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, buckets16, robotsN joined by +)" >&2; exit 2 ;;
     esac
   done
 fi
@@ -87,11 +89,12 @@ while :; do
 import json, os, platform, sys, tomllib
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
 row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
-robots = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))["train"]["num_robots"]
+# What the run used, from the config it wrote (the variant's name does not say what "default" was).
+cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))
 cpus = os.cpu_count()
-print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": "augment" if "symmetry" in variant.split("+") else "mirror-loss" if "mirror-loss" in variant.split("+") else "none",
-                  "buckets": 16 if "buckets16" in variant.split("+") else 0, "default_config": variant == "default",
-                  "robots": robots, "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
+print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
+                  "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
+                  "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
                   "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
                   "machine": f"{cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
