@@ -14,6 +14,14 @@ pub struct BenchLearnerArgs {
     /// (one more actor pass), with the G1's mirror maps.
     #[arg(long, default_value = "none", value_parser = ["none", "augment", "mirror-loss"])]
     symmetry: String,
+    /// Mean episode length of the random rollout, in steps: about 500 for a G1 that walks, a few
+    /// dozen in the first hundred iterations of training.
+    #[arg(long, default_value_t = 500.0)]
+    episode_steps: f64,
+    /// Run the update on rsl_rl's padded segments (the rollouts split at episode ends) instead
+    /// of whole rollouts with resets, as afrl did before session 15.
+    #[arg(long)]
+    padded: bool,
     #[arg(long)]
     json: bool,
 }
@@ -28,13 +36,15 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
     // The default G1 observation (no height scan), as the benchmark's sizes are.
     let symmetry = sym.map(|s| (s, crate::g1_task::mirror_maps(&afrl_sim::EnvConfig::default())));
     let dims = afrl_ppo::params::Dims { num_obs: afrl_sim::NUM_OBS, num_critic_obs: afrl_sim::NUM_CRITIC_OBS, num_actions: afrl_sim::NUM_ACTIONS };
-    let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, symmetry))?;
+    let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded };
+    let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, opts))?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         println!(
-            "{} robots x {} steps, {} threads, symmetry {:?}: PPO update {:.3} s (first {:.3} s), policy inference {:.3} s per iteration",
-            r.robots, r.steps, r.threads, r.symmetry, r.update_seconds, r.first_update_seconds, r.inference_seconds_per_iteration
+            "{} robots x {} steps, {} threads, symmetry {:?}, episodes of ~{} steps, {} ({} sequences per epoch): PPO update {:.3} s (first {:.3} s), policy inference {:.3} s per iteration",
+            r.robots, r.steps, r.threads, r.symmetry, r.episode_steps, if r.padded { "padded segments" } else { "whole rollouts" }, r.sequences_per_epoch,
+            r.update_seconds, r.first_update_seconds, r.inference_seconds_per_iteration
         );
     }
     Ok(())

@@ -46,11 +46,11 @@ fn main() {
         clip_grad_norm(&mut grads, 1.0);
         l.adam.update(&mut l.params, &grads, 1e-3);
         let t4 = Instant::now();
-        let tape = lstm::forward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &mb.obs, mb.t_len, mb.n_seq, None, None);
+        let tape = lstm::forward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &mb.obs, mb.t_len, mb.n_seq, None, None, &mb.resets);
         let t5 = Instant::now();
         let d = vec![1e-3f32; tape.output().len()];
         let mut gg = vec![0.0; spec.total];
-        lstm::backward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &tape, &mb.obs, &d, &mut gg);
+        lstm::backward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &tape, &mb.obs, &d, &mut gg, &mb.resets);
         let t6 = Instant::now();
         println!("graph {:?} loss(fwd) {:?} backward {:?} adam {:?} | actor lstm fwd {:?} bwd {:?}", t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5);
     }

@@ -24,6 +24,15 @@ pub struct BenchResult {
     pub threads: usize,
     /// How the update used the mirror maps (`ppo.symmetry`).
     pub symmetry: Symmetry,
+    /// Mean episode length of the random rollout, in steps (a robot's episode ends with
+    /// probability 1 / this at every step).
+    pub episode_steps: f64,
+    /// The update ran on rsl_rl's padded segments (`Storage::padded_batch`) instead of whole
+    /// rollouts with resets.
+    pub padded: bool,
+    /// Recurrent sequences in one epoch's mini-batches (robots, or robots plus their episode
+    /// starts inside the rollout when padded; twice that with the twins).
+    pub sequences_per_epoch: usize,
     /// Wall time of one `update` (5 epochs × 4 mini-batches by default), in steady state.
     pub update_seconds: f64,
     /// The same for the process's first update (buffers not yet allocated).
@@ -37,13 +46,34 @@ pub struct BenchResult {
     pub inference_seconds_per_iteration: f64,
 }
 
-/// Runs the benchmark with the default config in the current rayon pool.
-pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
-    bench_learner_with(dims, num_envs, steps, None)
+/// What the benchmark's rollout looks like and how the update takes it, beyond its sizes.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    /// `ppo.symmetry` on (`Some`): its maps and what the update does with them.
+    pub symmetry: Option<(Symmetry, MirrorMaps)>,
+    /// Mean episode length in steps: about 500 for a G1 that walks, a few dozen early in training.
+    pub episode_steps: f64,
+    /// Mini-batches as rsl_rl's padded segments instead of whole rollouts.
+    pub padded: bool,
 }
 
-/// The same with `ppo.symmetry` on (`Some`): its maps and what the update does with them.
-pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: Option<(Symmetry, MirrorMaps)>) -> Result<BenchResult, PpoError> {
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self { symmetry: None, episode_steps: 500.0, padded: false }
+    }
+}
+
+/// Runs the benchmark with the default config in the current rayon pool.
+pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchResult, PpoError> {
+    bench_learner_with(dims, num_envs, steps, BenchOptions::default())
+}
+
+/// The same with the given options.
+pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: BenchOptions) -> Result<BenchResult, PpoError> {
+    if !(opts.episode_steps >= 1.0) {
+        return Err(PpoError::Env(format!("episode_steps must be at least 1, got {}", opts.episode_steps)));
+    }
+    let symmetry = opts.symmetry;
     let sym = symmetry.as_ref().map_or(Symmetry::None, |(s, _)| *s);
     let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, ..PpoConfig::default() };
     let mut l = Learner::new(cfg, dims, num_envs)?;
@@ -69,7 +99,7 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: O
     let inference_seconds_per_iteration = t0.elapsed().as_secs_f64();
     assert!(sink.is_finite());
 
-    // Random rollout with G1-like episode ends (about one per 500 steps per robot).
+    // Random rollout with episode ends at the given mean length.
     let s = &mut l.storage;
     for x in s.obs.iter_mut().chain(s.critic_obs.iter_mut()).chain(s.actions.iter_mut()).chain(s.mu.iter_mut()) {
         *x = rng.sample(StandardNormal);
@@ -78,9 +108,10 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: O
         s.rewards[i] = rng.random_range(0.0..0.1);
         s.values[i] = rng.random_range(0.0..1.0);
         s.log_prob[i] = rng.random_range(-12.0..-8.0);
-        s.dones[i] = rng.random_bool(1.0 / 500.0);
+        s.dones[i] = rng.random_bool(1.0 / opts.episode_steps);
     }
     s.sigma.fill(0.8);
+    s.padded_segments = opts.padded;
     s.mem_a0 = Some(Memory { hidden: mem_a.hidden, h: mem_a.h.clone(), c: mem_a.c.clone() });
     s.mem_c0 = Some(Memory { hidden: mem_c.hidden, h: mem_c.h.clone(), c: mem_c.c.clone() });
     let last: Vec<f32> = (0..num_envs).map(|_| rng.random_range(0.0..1.0)).collect();
@@ -99,6 +130,7 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: O
         _ => &l.storage,
     };
 
+    let sequences_per_epoch = batch.epoch_batches(true, l.cfg.num_mini_batches, &mut rng).iter().map(|b| b.n_seq).sum();
     // The first update of a process also pays for faulting in its activation buffers, which
     // later iterations reuse; training runs thousands, so the second one is the figure.
     let mut times = [0.0f64; 2];
@@ -115,6 +147,9 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, symmetry: O
         steps,
         threads: rayon::current_num_threads(),
         symmetry: sym,
+        episode_steps: opts.episode_steps,
+        padded: opts.padded,
+        sequences_per_epoch,
         update_seconds: times[1],
         first_update_seconds: times[0],
         update_cpu_seconds: cpu,

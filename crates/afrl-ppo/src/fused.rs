@@ -12,6 +12,8 @@ use crate::params::{ModelSpec, NetSpec};
 pub struct NetTape {
     rows: usize,
     lstm: Option<LstmTape>,
+    /// Where an episode begins inside a sequence (`lstm::forward`); the backward needs them again.
+    resets: Vec<bool>,
     /// Input of every Linear after the first (ELU outputs), `rows × width`.
     acts: Vec<Vec<f32>>,
     pub out: Vec<f32>,
@@ -26,11 +28,11 @@ impl Drop for NetTape {
     }
 }
 
-/// Forward over `t_len × n_seq` time-major rows of `x`.
+/// Forward over `t_len × n_seq` time-major rows of `x`; `resets` as in `lstm::forward`.
 #[allow(clippy::too_many_arguments)]
-pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usize, n_seq: usize, h0: Option<&[f32]>, c0: Option<&[f32]>) -> NetTape {
+pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usize, n_seq: usize, h0: Option<&[f32]>, c0: Option<&[f32]>, resets: &[bool]) -> NetTape {
     let rows = t_len * n_seq;
-    let lstm = net.lstm.as_ref().map(|l| lstm::forward(spec, p, l, x, t_len, n_seq, h0, c0));
+    let lstm = net.lstm.as_ref().map(|l| lstm::forward(spec, p, l, x, t_len, n_seq, h0, c0, resets));
     let mut acts: Vec<Vec<f32>> = Vec::new();
     let last = net.layers.len() - 1;
     let mut out = Vec::new();
@@ -51,7 +53,7 @@ pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usi
             out = y;
         }
     }
-    NetTape { rows, lstm, acts, out }
+    NetTape { rows, lstm, resets: resets.to_vec(), acts, out }
 }
 
 /// Adds the parameter gradients of the network to `grads` given dL/d(output).
@@ -98,7 +100,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
         give(std::mem::replace(&mut dy, dx));
     }
     if let (Some(l), Some(t)) = (&net.lstm, &tape.lstm) {
-        lstm::backward(spec, p, l, t, x, &dy, grads);
+        lstm::backward(spec, p, l, t, x, &dy, grads, &tape.resets);
     }
     give(dy);
 }

@@ -114,10 +114,12 @@ impl<'a> Graph<'a> {
         out
     }
 
-    /// Runs a network, as burn ops, over a time-major padded batch `x` of `t_len × n_seq` rows,
-    /// starting from `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`). Returns
-    /// `[t_len·n_seq × output]`. (The fused path goes through `ppo_loss` instead.)
-    pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>) -> Tensor<2> {
+    /// Runs a network, as burn ops, over a time-major batch `x` of `t_len × n_seq` rows,
+    /// starting from `(h0, c0)` (`[n_seq × hidden]`, zeros when `None`), with the state zeroed
+    /// where `resets` (`[t_len·n_seq]` or empty, as in `lstm::forward`) says an episode begins.
+    /// Returns `[t_len·n_seq × output]`. (The fused path goes through `ppo_loss` instead.)
+    #[allow(clippy::too_many_arguments)]
+    pub fn net(&self, spec: &ModelSpec, net: &NetSpec, x: Tensor<2>, t_len: usize, n_seq: usize, mem0: Option<(Tensor<2>, Tensor<2>)>, resets: &[bool]) -> Tensor<2> {
         let mut y = match &net.lstm {
             None => x,
             Some(l) => {
@@ -132,6 +134,13 @@ impl<'a> Graph<'a> {
                 });
                 let mut outs = Vec::with_capacity(t_len);
                 for t in 0..t_len {
+                    let r = if t > 0 && !resets.is_empty() { &resets[t * n_seq..(t + 1) * n_seq] } else { &[][..] };
+                    if r.contains(&true) {
+                        let keep: Vec<f32> = r.iter().map(|&r| if r { 0.0 } else { 1.0 }).collect();
+                        let keep = tensor2(&self.device, &keep, n_seq, 1);
+                        h = h * keep.clone();
+                        c = c * keep;
+                    }
                     let gates = xw.clone().narrow(0, t * n_seq, n_seq) + h.matmul(w_hh_t.clone());
                     let i = activation::sigmoid(gates.clone().narrow(1, 0, hd));
                     let f = activation::sigmoid(gates.clone().narrow(1, hd, hd));
@@ -156,11 +165,12 @@ impl<'a> Graph<'a> {
 
     /// Actor and critic forward through the fused kernels at the same time (CPU path).
     #[allow(clippy::too_many_arguments)]
-    fn fused_pair(&self, spec: &ModelSpec, t_len: usize, n_seq: usize, obs: &'a [f32], mem_a: &Option<(Vec<f32>, Vec<f32>)>, critic_obs: &'a [f32], mem_c: &Option<(Vec<f32>, Vec<f32>)>) -> (Tensor<2>, Tensor<2>) {
+    fn fused_pair(&self, spec: &ModelSpec, mb: &'a MiniBatch) -> (Tensor<2>, Tensor<2>) {
+        let (t_len, n_seq, obs, critic_obs, mem_a, mem_c) = (mb.t_len, mb.n_seq, &mb.obs[..], &mb.critic_obs[..], &mb.mem_a, &mb.mem_c);
         let p = &self.params;
         let run = |net: &NetSpec, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>| {
             let (h0, c0) = memory(m);
-            fused::forward(spec, p, net, x, t_len, n_seq, h0, c0)
+            fused::forward(spec, p, net, x, t_len, n_seq, h0, c0, &mb.resets)
         };
         let (ta, tc) = join_halves(|| run(&spec.actor, obs, mem_a), || run(&spec.critic, critic_obs, mem_c));
         let a = self.fused_leaf(&spec.actor, ta, Cow::Borrowed(obs), t_len * n_seq);
@@ -175,7 +185,7 @@ impl<'a> Graph<'a> {
     /// passes pair up the same way in `gradients`. Returns the output rows `rows` of the
     /// `t_len × n_seq` time-major batch.
     #[allow(clippy::too_many_arguments)]
-    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>, rows: &[i64]) -> Tensor<2> {
+    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>, resets: &[bool], rows: &[i64]) -> Tensor<2> {
         let half = n_seq / 2;
         let width = x.len() / (t_len * n_seq);
         let take_rows = |out: Tensor<2>, order: Vec<i64>| {
@@ -191,19 +201,20 @@ impl<'a> Graph<'a> {
                 let hd = h.len() / n_seq;
                 (h[lo * hd..hi * hd].to_vec(), c[lo * hd..hi * hd].to_vec())
             });
-            (xs, mem)
+            let r: Vec<bool> = if resets.is_empty() { Vec::new() } else { (0..t_len).flat_map(|t| resets[t * n_seq + lo..t * n_seq + hi].iter().copied()).collect() };
+            (xs, mem, r)
         };
         let p = &self.params;
-        let run = |x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, k: usize| {
+        let run = |x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, k: usize, r: &[bool]| {
             let (h0, c0) = memory(m);
-            fused::forward(spec, p, net, x, t_len, k, h0, c0)
+            fused::forward(spec, p, net, x, t_len, k, h0, c0, r)
         };
         if half == 0 {
-            let out = self.fused_leaf(net, run(x, m, n_seq), Cow::Borrowed(x), t_len * n_seq);
+            let out = self.fused_leaf(net, run(x, m, n_seq, resets), Cow::Borrowed(x), t_len * n_seq);
             return take_rows(out, rows.to_vec());
         }
-        let ((xa, ma), (xb, mb)) = (part(0, half), part(half, n_seq));
-        let (ta, tb) = join_halves(|| run(&xa, &ma, half), || run(&xb, &mb, n_seq - half));
+        let ((xa, ma, ra), (xb, mb, rb)) = (part(0, half), part(half, n_seq));
+        let (ta, tb) = join_halves(|| run(&xa, &ma, half, &ra), || run(&xb, &mb, n_seq - half, &rb));
         let a = self.fused_leaf(net, ta, Cow::Owned(xa), t_len * half);
         let b = self.fused_leaf(net, tb, Cow::Owned(xb), t_len * (n_seq - half));
         // Row t·n_seq + s of the batch is row t·half + s of the first half (s < half), or row
@@ -267,13 +278,13 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
     let rows: Tensor<1, Int> = Tensor::from_data(TensorData::new(mb.rows.clone(), [n]), dev);
 
     let (mu_all, value_all) = if g.lstm_impl == LstmImpl::Fused {
-        g.fused_pair(spec, mb.t_len, mb.n_seq, &mb.obs, &mb.mem_a, &mb.critic_obs, &mb.mem_c)
+        g.fused_pair(spec, mb)
     } else {
         let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
         let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
         (
-            g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq)),
-            g.net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq)),
+            g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq), &mb.resets),
+            g.net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq), &mb.resets),
         )
     };
     let mu = mu_all.select(0, rows.clone());
@@ -284,10 +295,10 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
     let mu_vec = to_vec(mu.clone().detach());
     let mirror = mb.action_map.as_ref().map(|map| {
         let mu_m = if g.lstm_impl == LstmImpl::Fused {
-            g.fused_one_by_halves(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a, &mb.rows)
+            g.fused_one_by_halves(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.mirror_obs, &mb.mem_a, &mb.resets, &mb.rows)
         } else {
             let x = tensor2(dev, &mb.mirror_obs, rows_total, d.num_obs);
-            g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq)).select(0, rows)
+            g.net(spec, &spec.actor, x, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq), &mb.resets).select(0, rows)
         };
         let target = mirror_rows(map, &mu_vec);
         (mu_m - tensor2(dev, &target, n, d.num_actions)).square().mean()

@@ -71,7 +71,7 @@ pub fn lstm_step(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], n: usize
         .zip(mem.h.par_chunks_mut(64 * hd))
         .zip(mem.c.par_chunks_mut(64 * hd).zip(c_prev.par_chunks(64 * hd)))
         .zip(tc.par_chunks_mut(64 * hd))
-        .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, cp, c, h, tc, hd));
+        .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, None, cp, c, h, tc, hd));
 }
 
 /// Network output for one time step of `n` environments (`mem` is required iff the net has an LSTM).

@@ -39,11 +39,15 @@ pub fn tanh(x: f32) -> f32 {
     1.0 - 2.0 / (exp(2.0 * x) + 1.0)
 }
 
-/// One LSTM cell for `rows` rows: `g` holds pre-activations (i, f, g, o per row) and is
-/// overwritten by the activations; writes `c`, `h` and `tanh(c)`.
+/// One LSTM cell for `rows` rows: `g` holds pre-activations (i, f, g, o per row), less `bias`
+/// when one is given (added here, while the row is in registers, instead of in a pass of its
+/// own), and is overwritten by the activations; writes `c`, `h` and `tanh(c)`.
 #[inline(always)]
-fn cell_forward_impl(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
+fn cell_forward_impl(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
     for (((g, cp), (c, h)), tc) in g.chunks_exact_mut(4 * hd).zip(c_prev.chunks_exact(hd)).zip(c.chunks_exact_mut(hd).zip(h.chunks_exact_mut(hd))).zip(tc.chunks_exact_mut(hd)) {
+        if let Some(b) = bias {
+            g.iter_mut().zip(b).for_each(|(v, b)| *v += b);
+        }
         let (ifg, o) = g.split_at_mut(3 * hd);
         let (if_, gg) = ifg.split_at_mut(2 * hd);
         if_.iter_mut().for_each(|v| *v = sigmoid(*v));
@@ -117,8 +121,8 @@ pub fn elu_inplace(v: &mut [f32]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn cell_forward_avx2(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
-    cell_forward_impl(g, c_prev, c, h, tc, hd)
+unsafe fn cell_forward_avx2(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
+    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -129,8 +133,8 @@ unsafe fn cell_backward_avx2(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn cell_forward_avx512(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
-    cell_forward_impl(g, c_prev, c, h, tc, hd)
+unsafe fn cell_forward_avx512(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
+    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -155,15 +159,15 @@ fn simd_level() -> u8 {
     })
 }
 
-pub fn cell_forward(g: &mut [f32], c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
+pub fn cell_forward(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
     #[cfg(target_arch = "x86_64")]
     match simd_level() {
         // SAFETY: the CPU supports the feature (checked at run time).
-        2 => return unsafe { cell_forward_avx512(g, c_prev, c, h, tc, hd) },
-        1 => return unsafe { cell_forward_avx2(g, c_prev, c, h, tc, hd) },
+        2 => return unsafe { cell_forward_avx512(g, bias, c_prev, c, h, tc, hd) },
+        1 => return unsafe { cell_forward_avx2(g, bias, c_prev, c, h, tc, hd) },
         _ => {}
     }
-    cell_forward_impl(g, c_prev, c, h, tc, hd)
+    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
 }
 
 pub fn cell_backward(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {

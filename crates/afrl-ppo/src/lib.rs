@@ -32,7 +32,7 @@ pub mod ppo;
 pub mod runner;
 pub mod storage;
 
-pub use bench::{bench_learner, BenchResult};
+pub use bench::{bench_learner, BenchOptions, BenchResult};
 pub use collective::{Collective, Solo};
 pub use config::{Arch, PolicyConfig, PpoConfig, Schedule, Symmetry};
 pub use mirror::{MirrorMaps, SignedMap};

@@ -19,10 +19,14 @@ pub struct LstmTape {
     pub t_len: usize,
     pub n: usize,
     pub hidden: usize,
-    /// `h_{t-1}` for t = 0..=T, i.e. `[h0, h_0, .., h_{T-1}]`, `(T+1)·n·hidden`.
+    /// The state entering step t for t = 0..T, then the last output: `[h0, h_0, .., h_{T-1}]`,
+    /// `(T+1)·n·hidden`. Where an episode begins at step t (`resets`), its row at t is zero.
     pub h: Vec<f32>,
-    /// Cell states laid out like `h`.
+    /// Cell states laid out like `h`, zero where `h` is.
     pub c: Vec<f32>,
+    /// Outputs of all steps when there are resets (then `h` holds zeros where an output was
+    /// not passed on); without resets the outputs are `h[n·hidden..]`.
+    pub out: Option<Vec<f32>>,
     /// Activated gates (i, f, g, o) per step, `T·n·4·hidden`.
     pub gates: Vec<f32>,
     /// tanh of the cell state per step, `T·n·hidden`.
@@ -32,13 +36,27 @@ pub struct LstmTape {
 impl LstmTape {
     /// Outputs of all steps, `[T·n × hidden]` time-major.
     pub fn output(&self) -> &[f32] {
-        &self.h[self.n * self.hidden..]
+        match &self.out {
+            Some(o) => o,
+            None => &self.h[self.n * self.hidden..],
+        }
     }
 }
 
+/// Whether sequence `s` starts a new episode at step `t` (its state entering `t` is zero).
+/// `resets` is `[T·n]` time-major, or empty for none; entries at t = 0 are not read, the
+/// initial state says what enters step 0.
+#[inline]
+fn resets_at(resets: &[bool], t: usize, n: usize) -> Option<&[bool]> {
+    (t > 0 && !resets.is_empty()).then(|| &resets[t * n..(t + 1) * n]).filter(|r| r.contains(&true))
+}
+
 /// Runs the LSTM over `x` (`[T·n × input]`, time-major) from `(h0, c0)` (zeros if `None`).
+/// `resets` (`[T·n]` or empty) zeroes a sequence's state where an episode begins inside it, so
+/// whole rollouts run as one sequence each instead of as padded segments.
 #[allow(clippy::too_many_arguments)]
-pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usize, n: usize, h0: Option<&[f32]>, c0: Option<&[f32]>) -> LstmTape {
+pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usize, n: usize, h0: Option<&[f32]>, c0: Option<&[f32]>, resets: &[bool]) -> LstmTape {
+    assert!(resets.is_empty() || resets.len() == t_len * n, "resets: {} entries for {t_len} steps of {n} sequences", resets.len());
     let hd = l.hidden;
     let g4 = 4 * hd;
     let nh = n * hd;
@@ -56,13 +74,24 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
     let mut tanh_c = take(t_len * nh);
     let (bi, bh) = (spec.slice(p, l.b_ih), spec.slice(p, l.b_hh));
     let bias: Vec<f32> = bi.iter().zip(bh).map(|(a, b)| a + b).collect();
-    gates.par_chunks_mut(g4).for_each(|row| row.copy_from_slice(&bias));
-    // input projection of every step at once
-    matmul(&mut gates, x, spec.slice(p, l.w_ih), t_len * n, l.input, g4, false, true, true);
+    // Input projection of every step at once; the cell adds the bias (one pass over the gates less).
+    matmul(&mut gates, x, spec.slice(p, l.w_ih), t_len * n, l.input, g4, false, true, false);
     let w_hh = spec.slice(p, l.w_hh);
+    let mut out = (!resets.is_empty()).then(|| take(t_len * nh));
     for t in 0..t_len {
         let g = &mut gates[t * n * g4..(t + 1) * n * g4];
         let (h_prev, h_next) = h[t * nh..(t + 2) * nh].split_at_mut(nh);
+        if let (Some(out), Some(r)) = (out.as_mut(), resets_at(resets, t, n)) {
+            // The outputs of step t − 1 are kept; what enters step t is zero where an episode begins.
+            out[(t - 1) * nh..t * nh].copy_from_slice(h_prev);
+            let c_prev = &mut c[t * nh..(t + 1) * nh];
+            for (s, _) in r.iter().enumerate().filter(|(_, &r)| r) {
+                h_prev[s * hd..(s + 1) * hd].fill(0.0);
+                c_prev[s * hd..(s + 1) * hd].fill(0.0);
+            }
+        } else if let Some(out) = out.as_mut().filter(|_| t > 0) {
+            out[(t - 1) * nh..t * nh].copy_from_slice(h_prev);
+        }
         matmul(g, h_prev, w_hh, n, hd, g4, false, true, true);
         let (c_prev, c_next) = c[t * nh..(t + 2) * nh].split_at_mut(nh);
         let tc = &mut tanh_c[t * nh..(t + 1) * nh];
@@ -70,14 +99,19 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
             .zip(h_next.par_chunks_mut(ROWS * hd))
             .zip(c_next.par_chunks_mut(ROWS * hd).zip(c_prev.par_chunks(ROWS * hd)))
             .zip(tc.par_chunks_mut(ROWS * hd))
-            .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, cp, c, h, tc, hd));
+            .for_each(|(((g, h), (c, cp)), tc)| cell_forward(g, Some(&bias), cp, c, h, tc, hd));
     }
-    LstmTape { t_len, n, hidden: hd, h, c, gates, tanh_c }
+    if let Some(out) = out.as_mut() {
+        out[(t_len - 1) * nh..].copy_from_slice(&h[t_len * nh..]);
+    }
+    LstmTape { t_len, n, hidden: hd, h, c, out, gates, tanh_c }
 }
 
 /// Backpropagation through time: adds dL/dW_ih, dL/dW_hh, dL/db_ih, dL/db_hh to `grads`
 /// given `d_out = dL/d(output)` (`[T·n × hidden]`). Inputs and initial states get no gradient.
-pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &[f32], d_out: &[f32], grads: &mut [f32]) {
+/// `resets` must be the forward's.
+#[allow(clippy::too_many_arguments)]
+pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &[f32], d_out: &[f32], grads: &mut [f32], resets: &[bool]) {
     let (t_len, n, hd) = (tape.t_len, tape.n, tape.hidden);
     let g4 = 4 * hd;
     let nh = n * hd;
@@ -87,6 +121,11 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     let mut dh_next = take_zeroed(nh);
     let mut dc_next = take_zeroed(nh);
     let mut dh = take(nh);
+    // Column sums of each step's dg, per block of ROWS rows, summed in order at the end (the
+    // bias gradient). Taken while a block is in cache instead of in another pass over all of dg,
+    // and in fixed blocks, so the result does not depend on rayon's work stealing.
+    let blocks = n.div_ceil(ROWS);
+    let mut partial = take_zeroed(t_len * blocks * g4);
     for t in (0..t_len).rev() {
         let a = &tape.gates[t * n * g4..(t + 1) * n * g4];
         let c_prev = &tape.c[t * nh..(t + 1) * nh];
@@ -97,34 +136,36 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
             .zip(dc_next.par_chunks_mut(ROWS * hd))
             .zip(a.par_chunks(ROWS * g4).zip(c_prev.par_chunks(ROWS * hd)))
             .zip(tc.par_chunks(ROWS * hd).zip(dh.par_chunks(ROWS * hd)))
-            .for_each(|(((dg, dc), (a, cp)), (tc, dh))| cell_backward(a, cp, tc, dh, dc, dg, hd));
+            .zip(partial[t * blocks * g4..(t + 1) * blocks * g4].par_chunks_mut(g4))
+            .for_each(|((((dg, dc), (a, cp)), (tc, dh)), sum)| {
+                cell_backward(a, cp, tc, dh, dc, dg, hd);
+                for row in dg.chunks_exact(g4) {
+                    sum.iter_mut().zip(row).for_each(|(s, d)| *s += d);
+                }
+            });
         if t > 0 {
             matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
+        }
+        // A state zeroed at the start of an episode passes no gradient back to the step before.
+        if let Some(r) = resets_at(resets, t, n) {
+            for (s, _) in r.iter().enumerate().filter(|(_, &r)| r) {
+                dh_next[s * hd..(s + 1) * hd].fill(0.0);
+                dc_next[s * hd..(s + 1) * hd].fill(0.0);
+            }
         }
     }
     let rows = t_len * n;
     let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
     add_at_b(&mut grads[off(l.w_hh)], &dg, &tape.h[..rows * hd], rows, g4, hd);
     add_at_b(&mut grads[off(l.w_ih)], &dg, x, rows, g4, l.input);
-    // Fixed blocks summed in order: the result must not depend on rayon's work stealing.
-    let partial: Vec<Vec<f32>> = dg
-        .par_chunks(g4 * 256)
-        .map(|block| {
-            let mut s = vec![0.0f32; g4];
-            for row in block.chunks(g4) {
-                s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
-            }
-            s
-        })
-        .collect();
     let mut db = vec![0.0f32; g4];
-    for s in &partial {
+    for s in partial.chunks_exact(g4) {
         db.iter_mut().zip(s).for_each(|(a, b)| *a += b);
     }
     for idx in [l.b_ih, l.b_hh] {
         grads[off(idx)].iter_mut().zip(&db).for_each(|(g, d)| *g += d);
     }
-    for v in [dg, dh_next, dc_next, dh] {
+    for v in [dg, dh_next, dc_next, dh, partial] {
         give(v);
     }
 }
@@ -133,6 +174,9 @@ impl Drop for LstmTape {
     fn drop(&mut self) {
         for v in [&mut self.h, &mut self.c, &mut self.gates, &mut self.tanh_c] {
             give(std::mem::take(v));
+        }
+        if let Some(o) = self.out.take() {
+            give(o);
         }
     }
 }

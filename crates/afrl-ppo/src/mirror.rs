@@ -119,6 +119,7 @@ impl Storage {
             mem_c0: twin_memory(&self.mem_c0),
             mirrored: true,
             mirror_loss: None,
+            padded_segments: self.padded_segments,
         }
     }
 }

@@ -39,10 +39,13 @@ pub struct Storage {
     /// Maps of the mirror loss (`ppo.symmetry = "mirror-loss"`): every mini-batch then also
     /// carries its observations mirrored.
     pub mirror_loss: Option<MirrorMaps>,
+    /// Recurrent mini-batches as rsl_rl's padded segments (`padded_batch`) instead of whole
+    /// rollouts (`recurrent_batch`): the same loss, for `afrl bench learner --padded`.
+    pub padded_segments: bool,
 }
 
-/// One mini-batch, ready for the loss. Recurrent batches are padded time-major sequences
-/// (`t_len × n_seq` rows); `rows[k]` is the padded row of the batch's k-th real transition.
+/// One mini-batch, ready for the loss. Recurrent batches are time-major sequences
+/// (`t_len × n_seq` rows); `rows[k]` is the row of the batch's k-th transition.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MiniBatch {
     pub t_len: usize,
@@ -51,6 +54,9 @@ pub struct MiniBatch {
     pub critic_obs: Vec<f32>,
     pub mem_a: Option<(Vec<f32>, Vec<f32>)>,
     pub mem_c: Option<(Vec<f32>, Vec<f32>)>,
+    /// `[t_len × n_seq]`: the recurrent state entering step t of sequence s is zero (an episode
+    /// began there). Empty: no resets inside the sequences (padded segments, feed-forward batches).
+    pub resets: Vec<bool>,
     pub rows: Vec<i64>,
     pub actions: Vec<f32>,
     pub old_log_prob: Vec<f32>,
@@ -132,6 +138,7 @@ impl Storage {
             mem_c0: None,
             mirrored: false,
             mirror_loss: None,
+            padded_segments: false,
         }
     }
 
@@ -180,6 +187,7 @@ impl Storage {
             mem_c0: mem(&self.mem_c0),
             mirrored: self.mirrored && envs.start % 2 == 0,
             mirror_loss: self.mirror_loss.clone(),
+            padded_segments: self.padded_segments,
         }
     }
 
@@ -245,6 +253,7 @@ impl Storage {
             critic_obs: Vec::new(),
             mem_a: None,
             mem_c: None,
+            resets: Vec::new(),
             rows: Vec::new(),
             actions: Vec::new(),
             old_log_prob: Vec::new(),
@@ -259,10 +268,44 @@ impl Storage {
         }
     }
 
-    /// Recurrent mini-batch over whole environments `envs`: their rollouts split at episode ends
-    /// into zero-padded, time-major sequences; each sequence starts from the stored state (first
-    /// segment) or zeros (segments that begin after a reset). Transitions are listed `(t, e)`.
+    /// Recurrent mini-batch over whole environments `envs`: each environment's rollout is one
+    /// time-major sequence from the stored state, its state zeroed after every episode end
+    /// (`MiniBatch::resets`). The same loss and gradients as rsl_rl's padded segments
+    /// (`padded_batch`), without the padding: splitting at episode ends turns an environment
+    /// into 1 + (its resets) sequences of `steps` rows each, half of them padding early in
+    /// training, when episodes last a few dozen steps. Transitions are listed `(t, e)`.
     pub fn recurrent_batch(&self, envs: std::ops::Range<usize>) -> MiniBatch {
+        let (steps, ne) = (self.steps, self.envs);
+        let width = envs.len();
+        let mut mb = Self::empty_batch(steps, width);
+        let (o, c) = (self.num_obs, self.num_critic_obs);
+        mb.obs = Vec::with_capacity(steps * width * o);
+        mb.critic_obs = Vec::with_capacity(steps * width * c);
+        for t in 0..steps {
+            let (lo, hi) = (t * ne + envs.start, t * ne + envs.end);
+            mb.obs.extend_from_slice(&self.obs[lo * o..hi * o]);
+            mb.critic_obs.extend_from_slice(&self.critic_obs[lo * c..hi * c]);
+        }
+        mb.resets = (0..steps).flat_map(|t| envs.clone().map(move |e| (t, e))).map(|(t, e)| t > 0 && self.dones[(t - 1) * ne + e]).collect();
+        let first = |m: &Option<Memory>| {
+            m.as_ref().map(|m| {
+                let hd = m.hidden;
+                (m.h[envs.start * hd..envs.end * hd].to_vec(), m.c[envs.start * hd..envs.end * hd].to_vec())
+            })
+        };
+        mb.mem_a = first(&self.mem_a0);
+        mb.mem_c = first(&self.mem_c0);
+        mb.rows = (0..(steps * width) as i64).collect();
+        let idx: Vec<usize> = (0..steps).flat_map(|t| envs.clone().map(move |e| t * ne + e)).collect();
+        self.gather_flat(&idx, &mut mb);
+        mb
+    }
+
+    /// The same mini-batch as rsl_rl builds it (`split_and_pad_trajectories`): the rollouts split
+    /// at episode ends into zero-padded, time-major sequences; each sequence starts from the
+    /// stored state (first segment) or zeros (segments that begin after a reset). Kept to check
+    /// `recurrent_batch` against. Transitions are listed `(t, e)`.
+    pub fn padded_batch(&self, envs: std::ops::Range<usize>) -> MiniBatch {
         let (steps, ne) = (self.steps, self.envs);
         let segs = segments(&self.dones, steps, ne, envs.clone());
         let s = segs.len();
@@ -322,7 +365,8 @@ impl Storage {
     pub fn epoch_batches(&self, recurrent: bool, n: usize, rng: &mut impl Rng) -> Vec<MiniBatch> {
         let mut batches: Vec<MiniBatch> = if recurrent {
             let per = self.envs / n;
-            (0..n).into_par_iter().map(|k| self.recurrent_batch(k * per..(k + 1) * per)).collect()
+            let batch = |r| if self.padded_segments { self.padded_batch(r) } else { self.recurrent_batch(r) };
+            (0..n).into_par_iter().map(|k| batch(k * per..(k + 1) * per)).collect()
         } else {
             let total = self.steps * self.envs;
             let mut perm: Vec<usize> = (0..total).collect();

@@ -196,3 +196,59 @@ fn clipping_zeroes_gradient() {
     let critic_w = spec.slice(&grads, spec.critic.layers[0].weight);
     assert!(critic_w.iter().any(|&x| x != 0.0), "the value loss still trains the critic");
 }
+
+/// Whole rollouts with the state zeroed at episode ends (`recurrent_batch`) give the loss, the
+/// new means and every gradient of rsl_rl's padded segments (`padded_batch`), on both paths and
+/// with the mirror loss's extra pass, for a rollout where most robots fall at least once.
+#[test]
+fn rollouts_with_resets_equal_padded_segments() {
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let mut rng = Pcg64::seed_from_u64(21);
+    let params = spec.init(&mut rng);
+    let (steps, envs) = (24, 16);
+    let mut storage = filled_storage(&spec, &params, steps, envs, 5);
+    use rand::Rng;
+    for d in storage.dones.iter_mut() {
+        *d = rng.random_bool(0.08);
+    }
+    storage.dones[envs + 3] = true; // an episode of one step...
+    storage.dones[2 * envs + 3] = true; // ...followed by another
+    let last: Vec<f32> = (0..envs).map(|e| e as f32 * 0.1).collect();
+    storage.compute_returns(&last, 0.99, 0.95);
+    let cfg = PpoConfig::default();
+    let ad = Device::flex().autodiff();
+    for mirror_loss in [false, true] {
+        for imp in [LstmImpl::Burn, LstmImpl::Fused] {
+            let batches = [storage.recurrent_batch(2..14), storage.padded_batch(2..14)];
+            let (whole, padded) = (&batches[0], &batches[1]);
+            assert!(whole.resets.iter().filter(|&&r| r).count() >= 10, "fixture must reset often");
+            assert!(padded.n_seq > whole.n_seq + 10 && whole.n_seq == 12, "padded {} vs whole {}", padded.n_seq, whole.n_seq);
+            assert_eq!(whole.len(), padded.len());
+            let run = |mb: &afrl_ppo::storage::MiniBatch| {
+                let mut mb = mb.clone();
+                if mirror_loss {
+                    let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 3 == 0 { -1.0 } else { 1.0 }).collect() };
+                    mb.add_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+                }
+                let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
+                let l = ppo_loss(&g, &spec, &mb, &cfg);
+                (l.surrogate, l.value, l.mu.clone(), l.mirror, g.gradients(&spec, &l.total))
+            };
+            let (s1, v1, mu1, m1, g1) = run(whole);
+            let (s2, v2, mu2, m2, g2) = run(padded);
+            let what = format!("{imp:?}, mirror loss {mirror_loss}");
+            assert!((s1 - s2).abs() < 1e-6 && (v1 - v2).abs() < 1e-6 * (1.0 + v1.abs()), "{what}: losses {s1} {v1} vs {s2} {v2}");
+            if let (Some(a), Some(b)) = (m1, m2) {
+                assert!((a - b).abs() < 1e-6 * (1.0 + a.abs()), "{what}: mirror loss {a} vs {b}");
+            }
+            for (a, b) in mu1.iter().zip(&mu2) {
+                assert!((a - b).abs() < 1e-5, "{what}: mu {a} vs {b}");
+            }
+            let scale = g1.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            for (i, (a, b)) in g1.iter().zip(&g2).enumerate() {
+                assert!((a - b).abs() <= 1e-5 * scale, "{what}: grad {i}: whole {a} vs padded {b} (max {scale})");
+            }
+        }
+    }
+}

@@ -40,7 +40,7 @@ fn padded_batch_equals_each_segment_alone() {
     let (steps, envs) = (7, 4);
     let storage = filled_storage(&spec, &params, steps, envs, 2);
     // robots 1 and 2: an offset mini-batch with resets inside it
-    let mb = storage.recurrent_batch(1..3);
+    let mb = storage.padded_batch(1..3);
     let dev = Device::flex();
     let g = Graph::new(&spec, &params, &dev, false);
     let rows: Tensor<1, Int> = Tensor::from_data(TensorData::new(mb.rows.clone(), [mb.len()]), &dev);
@@ -48,7 +48,7 @@ fn padded_batch_equals_each_segment_alone() {
     let hd = spec.actor.hidden();
     let x = tensor2(&dev, &mb.obs, mb.t_len * mb.n_seq, DIMS.num_obs);
     let mem = Some((tensor2(&dev, &h0, mb.n_seq, hd), tensor2(&dev, &c0, mb.n_seq, hd)));
-    let batched = to_vec(g.net(&spec, &spec.actor, x, mb.t_len, mb.n_seq, mem).select(0, rows));
+    let batched = to_vec(g.net(&spec, &spec.actor, x, mb.t_len, mb.n_seq, mem, &mb.resets).select(0, rows));
 
     let a = DIMS.num_actions;
     let mut alone = vec![0.0f32; mb.len() * a];
@@ -86,7 +86,7 @@ fn plain_forward_equals_burn_forward() {
         let g = Graph::new(&spec, &params, &dev, false);
         for net in [&spec.actor, &spec.critic] {
             let x = rand_vec(&mut rng, steps * n * net.input, 2.0);
-            let burn = to_vec(g.net(&spec, net, tensor2(&dev, &x, steps * n, net.input), steps, n, None));
+            let burn = to_vec(g.net(&spec, net, tensor2(&dev, &x, steps * n, net.input), steps, n, None, &[]));
             let mut mem = Memory::zeros(n, net.hidden());
             let mut plain = Vec::new();
             for t in 0..steps {
