@@ -54,8 +54,11 @@ pub struct MethodConfig {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
-    /// Robots simulated in parallel (rsl_rl's num_envs). The public G1 setup uses 4096 on a GPU;
-    /// afrl's CPU default is 1024 (see docs/results/flat-walk.md for why).
+    /// Robots simulated in parallel (rsl_rl's num_envs). The public G1 setup uses 4096 on a GPU.
+    /// afrl's CPU default is 512 since session 15: with the mirrored twins (the G1 task's
+    /// default symmetry) each update still sees 1024 robots' worth of trajectories, updates come
+    /// twice as often per transition as at 1024, and the flat task walked in a median of 12.0 min
+    /// against 18.0 min at 1024 (docs/results/training-speed.md).
     pub num_robots: usize,
     /// PPO iterations to run (in total, counting those before a resume).
     pub iterations: u64,
@@ -97,7 +100,7 @@ impl Default for EvalConfig {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { num_robots: 1024, iterations: 1500, seed: 1, save_interval: 50, runs_dir: "runs".into(), keep_checkpoints: 0, eval: EvalConfig::default() }
+        Self { num_robots: 512, iterations: 1500, seed: 1, save_interval: 50, runs_dir: "runs".into(), keep_checkpoints: 0, eval: EvalConfig::default() }
     }
 }
 
@@ -221,6 +224,7 @@ mod tests {
     #[test]
     fn the_g1_task_defaults_to_the_mirrored_twins_unless_a_file_or_set_names_symmetry() {
         assert_eq!(load(None).unwrap().ppo.symmetry, Symmetry::Augment);
+        assert_eq!(load(None).unwrap().train.num_robots, 512);
         assert_eq!(ConfigFile::default().ppo.symmetry, Symmetry::Augment);
         // A [ppo] table without the key still gets the task's default, not the learner's.
         assert_eq!(load_text("[ppo]\ngamma = 0.98\n", &[]).unwrap().ppo.symmetry, Symmetry::Augment);
@@ -235,7 +239,7 @@ mod tests {
     }
 
     #[test]
-    fn every_shipped_config_pins_symmetry_as_its_recorded_runs_used() {
+    fn every_shipped_config_pins_symmetry_and_robots_as_its_recorded_runs_used() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
         let mut n = 0;
         for sub in ["", "ablation", "ablation-fork", "af-rl"] {
@@ -244,7 +248,9 @@ mod tests {
                 if p.extension().is_some_and(|x| x == "toml") {
                     let text = std::fs::read_to_string(&p).unwrap();
                     assert!(text.lines().any(|l| l.trim_start().starts_with("symmetry")), "{} leaves ppo.symmetry to the task default", p.display());
-                    load(Some(&p)).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+                    assert!(text.lines().any(|l| l.trim_start().starts_with("num_robots")), "{} leaves train.num_robots to the default", p.display());
+                    let cfg = load(Some(&p)).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+                    assert_eq!(cfg.train.num_robots, 1024, "{}", p.display());
                     n += 1;
                 }
             }
