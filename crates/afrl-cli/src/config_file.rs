@@ -222,7 +222,7 @@ mod tests {
     }
 
     #[test]
-    fn the_g1_task_defaults_to_the_mirrored_twins_unless_a_file_or_set_names_symmetry() {
+    fn the_g1_task_defaults_to_512_robots_and_the_mirrored_twins_unless_a_file_or_set_names_them() {
         assert_eq!(load(None).unwrap().ppo.symmetry, Symmetry::Augment);
         assert_eq!(load(None).unwrap().train.num_robots, 512);
         assert_eq!(ConfigFile::default().ppo.symmetry, Symmetry::Augment);

@@ -252,6 +252,23 @@ fn bench_learner_reports_update_and_inference_time() {
         assert_eq!(v["symmetry"], mode, "{v}");
         assert!(v["update_seconds"].as_f64().unwrap() > 0.0, "{v}");
     }
+    // Short episodes: padded segments hold more sequences than whole rollouts (one per robot).
+    let seqs = |padded: bool| {
+        let mut args = vec!["bench", "learner", "--robots", "16", "--steps", "8", "--threads", "1", "--episode-steps", "3", "--json"];
+        if padded {
+            args.push("--padded");
+        }
+        let (code, out, err) = afrl(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+        assert_eq!(v["padded"], padded, "{v}");
+        v["sequences_per_epoch"].as_u64().unwrap()
+    };
+    assert_eq!(seqs(false), 16);
+    assert!(seqs(true) > 16);
+    let (code, _, err) = afrl(&["bench", "learner", "--robots", "8", "--steps", "4", "--episode-steps", "0.5", "--json"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--episode-steps") && !err.contains("panicked"), "{err}");
 }
 
 #[test]

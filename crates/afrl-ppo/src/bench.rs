@@ -71,7 +71,7 @@ pub fn bench_learner(dims: Dims, num_envs: usize, steps: usize) -> Result<BenchR
 /// The same with the given options.
 pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: BenchOptions) -> Result<BenchResult, PpoError> {
     if !(opts.episode_steps >= 1.0) {
-        return Err(PpoError::Env(format!("episode_steps must be at least 1, got {}", opts.episode_steps)));
+        return Err(PpoError::Env(format!("episode length (--episode-steps) must be at least 1 step, got {}", opts.episode_steps)));
     }
     let symmetry = opts.symmetry;
     let sym = symmetry.as_ref().map_or(Symmetry::None, |(s, _)| *s);
