@@ -50,7 +50,7 @@ fn main() {
         let t5 = Instant::now();
         let d = vec![1e-3f32; tape.output().len()];
         let mut gg = vec![0.0; spec.total];
-        lstm::backward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &tape, &mb.obs, &d, &mut gg, &mb.resets);
+        lstm::backward(spec, &l.params, spec.actor.lstm.as_ref().unwrap(), &tape, &mb.obs, &d, &mut gg);
         let t6 = Instant::now();
         println!("graph {:?} loss(fwd) {:?} backward {:?} adam {:?} | actor lstm fwd {:?} bwd {:?}", t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5);
     }

@@ -12,8 +12,6 @@ use crate::params::{ModelSpec, NetSpec};
 pub struct NetTape {
     rows: usize,
     lstm: Option<LstmTape>,
-    /// Where an episode begins inside a sequence (`lstm::forward`); the backward needs them again.
-    resets: Vec<bool>,
     /// Input of every Linear after the first (ELU outputs), `rows × width`.
     acts: Vec<Vec<f32>>,
     pub out: Vec<f32>,
@@ -53,7 +51,7 @@ pub fn forward(spec: &ModelSpec, p: &[f32], net: &NetSpec, x: &[f32], t_len: usi
             out = y;
         }
     }
-    NetTape { rows, lstm, resets: resets.to_vec(), acts, out }
+    NetTape { rows, lstm, acts, out }
 }
 
 /// Adds the parameter gradients of the network to `grads` given dL/d(output).
@@ -100,7 +98,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
         give(std::mem::replace(&mut dy, dx));
     }
     if let (Some(l), Some(t)) = (&net.lstm, &tape.lstm) {
-        lstm::backward(spec, p, l, t, x, &dy, grads, &tape.resets);
+        lstm::backward(spec, p, l, t, x, &dy, grads);
     }
     give(dy);
 }

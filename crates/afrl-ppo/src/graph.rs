@@ -134,8 +134,7 @@ impl<'a> Graph<'a> {
                 });
                 let mut outs = Vec::with_capacity(t_len);
                 for t in 0..t_len {
-                    let r = if t > 0 && !resets.is_empty() { &resets[t * n_seq..(t + 1) * n_seq] } else { &[][..] };
-                    if r.contains(&true) {
+                    if let Some(r) = crate::lstm::resets_at(resets, t, n_seq) {
                         let keep: Vec<f32> = r.iter().map(|&r| if r { 0.0 } else { 1.0 }).collect();
                         let keep = tensor2(&self.device, &keep, n_seq, 1);
                         h = h * keep.clone();

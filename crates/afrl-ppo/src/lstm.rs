@@ -27,6 +27,8 @@ pub struct LstmTape {
     /// Outputs of all steps when there are resets (then `h` holds zeros where an output was
     /// not passed on); without resets the outputs are `h[n·hidden..]`.
     pub out: Option<Vec<f32>>,
+    /// The forward's `resets`, which the backward must apply again.
+    pub resets: Vec<bool>,
     /// Activated gates (i, f, g, o) per step, `T·n·4·hidden`.
     pub gates: Vec<f32>,
     /// tanh of the cell state per step, `T·n·hidden`.
@@ -47,7 +49,7 @@ impl LstmTape {
 /// `resets` is `[T·n]` time-major, or empty for none; entries at t = 0 are not read, the
 /// initial state says what enters step 0.
 #[inline]
-fn resets_at(resets: &[bool], t: usize, n: usize) -> Option<&[bool]> {
+pub(crate) fn resets_at(resets: &[bool], t: usize, n: usize) -> Option<&[bool]> {
     (t > 0 && !resets.is_empty()).then(|| &resets[t * n..(t + 1) * n]).filter(|r| r.contains(&true))
 }
 
@@ -81,16 +83,16 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
     for t in 0..t_len {
         let g = &mut gates[t * n * g4..(t + 1) * n * g4];
         let (h_prev, h_next) = h[t * nh..(t + 2) * nh].split_at_mut(nh);
-        if let (Some(out), Some(r)) = (out.as_mut(), resets_at(resets, t, n)) {
-            // The outputs of step t − 1 are kept; what enters step t is zero where an episode begins.
+        // The outputs of step t − 1 are kept; what enters step t is zero where an episode begins.
+        if let Some(out) = out.as_mut().filter(|_| t > 0) {
             out[(t - 1) * nh..t * nh].copy_from_slice(h_prev);
+        }
+        if let Some(r) = resets_at(resets, t, n) {
             let c_prev = &mut c[t * nh..(t + 1) * nh];
             for (s, _) in r.iter().enumerate().filter(|(_, &r)| r) {
                 h_prev[s * hd..(s + 1) * hd].fill(0.0);
                 c_prev[s * hd..(s + 1) * hd].fill(0.0);
             }
-        } else if let Some(out) = out.as_mut().filter(|_| t > 0) {
-            out[(t - 1) * nh..t * nh].copy_from_slice(h_prev);
         }
         matmul(g, h_prev, w_hh, n, hd, g4, false, true, true);
         let (c_prev, c_next) = c[t * nh..(t + 2) * nh].split_at_mut(nh);
@@ -104,14 +106,13 @@ pub fn forward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, x: &[f32], t_len: usiz
     if let Some(out) = out.as_mut() {
         out[(t_len - 1) * nh..].copy_from_slice(&h[t_len * nh..]);
     }
-    LstmTape { t_len, n, hidden: hd, h, c, out, gates, tanh_c }
+    LstmTape { t_len, n, hidden: hd, h, c, out, resets: resets.to_vec(), gates, tanh_c }
 }
 
 /// Backpropagation through time: adds dL/dW_ih, dL/dW_hh, dL/db_ih, dL/db_hh to `grads`
 /// given `d_out = dL/d(output)` (`[T·n × hidden]`). Inputs and initial states get no gradient.
-/// `resets` must be the forward's.
-#[allow(clippy::too_many_arguments)]
-pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &[f32], d_out: &[f32], grads: &mut [f32], resets: &[bool]) {
+/// Where the forward reset a state, no gradient crosses back (`tape.resets`).
+pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &[f32], d_out: &[f32], grads: &mut [f32]) {
     let (t_len, n, hd) = (tape.t_len, tape.n, tape.hidden);
     let g4 = 4 * hd;
     let nh = n * hd;
@@ -147,7 +148,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
             matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
         }
         // A state zeroed at the start of an episode passes no gradient back to the step before.
-        if let Some(r) = resets_at(resets, t, n) {
+        if let Some(r) = resets_at(&tape.resets, t, n) {
             for (s, _) in r.iter().enumerate().filter(|(_, &r)| r) {
                 dh_next[s * hd..(s + 1) * hd].fill(0.0);
                 dc_next[s * hd..(s + 1) * hd].fill(0.0);
