@@ -5,11 +5,12 @@
 #
 #   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
 #
-# VARIANT: default (since session 15 the G1 task's default has `ppo.symmetry = "augment"`), or
-# features joined by "+": plain (`ppo.symmetry = "none"`, the default before session 15), symmetry
-# (the mirrored twins of `ppo.symmetry = "augment"`), mirror-loss (`ppo.symmetry = "mirror-loss"`), buckets16
+# VARIANT: default (since session 15 the G1 task's default: 512 robots, `ppo.symmetry = "augment"`),
+# or features joined by "+": plain (`ppo.symmetry = "none"`; plain+robots1024 is the default before
+# session 15), symmetry (the mirrored twins of `ppo.symmetry = "augment"`), mirror-loss
+# (`ppo.symmetry = "mirror-loss"`), buckets16
 # (`env.domain_rand.buckets = 16`: robots share one MuJoCo model per bucket), robotsN
-# (`train.num_robots = N` instead of 1024); e.g. mirror-loss+buckets16. Runs go to
+# (`train.num_robots = N` instead of the default); e.g. mirror-loss+buckets16. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
 # checkpoint. One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
 # docs/results/training-speed.json).
