@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::kernels::elu_inplace;
+use crate::kernels::{add_rows, elu_backward, elu_inplace};
 use crate::linalg::{add_at_b, give, matmul, take};
 use crate::lstm::{self, LstmTape};
 use crate::params::{ModelSpec, NetSpec};
@@ -72,7 +72,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
             .par_chunks(lin.output * 1024)
             .map(|blk| {
                 let mut s = vec![0.0f32; lin.output];
-                blk.chunks(lin.output).for_each(|r| s.iter_mut().zip(r).for_each(|(a, b)| *a += b));
+                add_rows(&mut s, blk);
                 s
             })
             .collect();
@@ -86,14 +86,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
         let mut dx = take(rows * lin.input);
         matmul(&mut dx, &dy, spec.slice(p, lin.weight), rows, lin.output, lin.input, false, false, false);
         if k > 0 {
-            // ELU'(z) = 1 for z > 0, else exp(z) = elu(z) + 1
-            dx.par_chunks_mut(4096).zip(input.par_chunks(4096)).for_each(|(d, a)| {
-                d.iter_mut().zip(a).for_each(|(d, &a)| {
-                    if a <= 0.0 {
-                        *d *= a + 1.0;
-                    }
-                })
-            });
+            dx.par_chunks_mut(4096).zip(input.par_chunks(4096)).for_each(|(d, a)| elu_backward(d, a));
         }
         give(std::mem::replace(&mut dy, dx));
     }

@@ -66,11 +66,16 @@ fn cell_forward_impl(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mu
     }
 }
 
-/// Backward of `cell_forward` for `rows` rows: from dL/dh (`dh`, already including the
-/// recurrent term) and the incoming dL/dc (`dc`, replaced by dL/dc_prev), writes dL/d(pre-activation) to `dg`.
+/// Backward of `cell_forward` for `rows` rows: from dL/dh = `d_out` (the layer's output
+/// gradient) + `dh_next` (the recurrent term) and the incoming dL/dc (`dc`, replaced by
+/// dL/dc_prev), writes dL/d(pre-activation) to `dg` and adds each row of it to `bias_sum`
+/// (`4·hd`, the bias gradient) while the row is in registers.
 #[inline(always)]
-fn cell_backward_impl(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
-    for ((((a, cp), tc), (dh, dc)), dg) in a.chunks_exact(4 * hd).zip(c_prev.chunks_exact(hd)).zip(tc.chunks_exact(hd)).zip(dh.chunks_exact(hd).zip(dc.chunks_exact_mut(hd))).zip(dg.chunks_exact_mut(4 * hd)) {
+#[allow(clippy::too_many_arguments)]
+fn cell_backward_impl(a: &[f32], c_prev: &[f32], tc: &[f32], d_out: &[f32], dh_next: &[f32], dc: &mut [f32], dg: &mut [f32], bias_sum: &mut [f32], hd: usize) {
+    let rows = a.chunks_exact(4 * hd).zip(c_prev.chunks_exact(hd)).zip(tc.chunks_exact(hd));
+    let grads = d_out.chunks_exact(hd).zip(dh_next.chunks_exact(hd)).zip(dc.chunks_exact_mut(hd)).zip(dg.chunks_exact_mut(4 * hd));
+    for (((a, cp), tc), (((d_out, dh_next), dc), dg)) in rows.zip(grads) {
         let (i, rest) = a.split_at(hd);
         let (f, rest) = rest.split_at(hd);
         let (gg, o) = rest.split_at(hd);
@@ -78,14 +83,31 @@ fn cell_backward_impl(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mu
         let (df, rest) = rest.split_at_mut(hd);
         let (dgg, do_) = rest.split_at_mut(hd);
         for j in 0..hd {
-            let dcj = dh[j] * o[j] * (1.0 - tc[j] * tc[j]) + dc[j];
+            let dh = d_out[j] + dh_next[j];
+            let dcj = dh * o[j] * (1.0 - tc[j] * tc[j]) + dc[j];
             di[j] = dcj * gg[j] * i[j] * (1.0 - i[j]);
             df[j] = dcj * cp[j] * f[j] * (1.0 - f[j]);
             dgg[j] = dcj * i[j] * (1.0 - gg[j] * gg[j]);
-            do_[j] = dh[j] * tc[j] * o[j] * (1.0 - o[j]);
+            do_[j] = dh * tc[j] * o[j] * (1.0 - o[j]);
             dc[j] = dcj * f[j];
         }
+        bias_sum.iter_mut().zip(dg.iter()).for_each(|(s, d)| *s += d);
     }
+}
+
+/// Adds every `sum.len()`-wide row of `m` to `sum` (the bias gradient of a Linear layer).
+#[inline(always)]
+fn add_rows_impl(sum: &mut [f32], m: &[f32]) {
+    for row in m.chunks_exact(sum.len()) {
+        sum.iter_mut().zip(row).for_each(|(s, v)| *s += v);
+    }
+}
+
+/// ELU's backward in place: `d *= ELU'(z)` where `a = ELU(z)`; ELU'(z) = 1 for z > 0, else
+/// exp(z) = a + 1.
+#[inline(always)]
+fn elu_backward_impl(d: &mut [f32], a: &[f32]) {
+    d.iter_mut().zip(a).for_each(|(d, &a)| *d = if a <= 0.0 { *d * (a + 1.0) } else { *d });
 }
 
 #[inline(always)]
@@ -95,52 +117,52 @@ fn elu_impl(v: &mut [f32]) {
     v.iter_mut().for_each(|x| *x = if *x > 0.0 { *x } else { exp(*x) - 1.0 });
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn elu_avx512(v: &mut [f32]) {
-    elu_impl(v)
+/// The same function compiled for AVX2 and for AVX-512 beside the baseline, picked at run
+/// time (`simd_level`); the bodies are the `_impl` functions, so every version computes alike.
+macro_rules! dispatched {
+    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),*) = $imp:ident, $avx2:ident, $avx512:ident;) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2($($arg: $ty),*) {
+            $imp($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        unsafe fn $avx512($($arg: $ty),*) {
+            $imp($($arg),*)
+        }
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            match simd_level() {
+                // SAFETY: the CPU supports the feature (checked at run time).
+                2 => return unsafe { $avx512($($arg),*) },
+                1 => return unsafe { $avx2($($arg),*) },
+                _ => {}
+            }
+            $imp($($arg),*)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn elu_avx2(v: &mut [f32]) {
-    elu_impl(v)
+dispatched! {
+    pub fn cell_forward(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) = cell_forward_impl, cell_forward_avx2, cell_forward_avx512;
 }
-
-/// ELU (α = 1) in place.
-pub fn elu_inplace(v: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    match simd_level() {
-        // SAFETY: the CPU supports the feature (checked at run time).
-        2 => return unsafe { elu_avx512(v) },
-        1 => return unsafe { elu_avx2(v) },
-        _ => {}
-    }
-    elu_impl(v)
+dispatched! {
+    pub fn cell_backward(a: &[f32], c_prev: &[f32], tc: &[f32], d_out: &[f32], dh_next: &[f32], dc: &mut [f32], dg: &mut [f32], bias_sum: &mut [f32], hd: usize) = cell_backward_impl, cell_backward_avx2, cell_backward_avx512;
 }
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn cell_forward_avx2(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
-    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
+dispatched! {
+    /// ELU (α = 1) in place.
+    pub fn elu_inplace(v: &mut [f32]) = elu_impl, elu_avx2, elu_avx512;
 }
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn cell_backward_avx2(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
-    cell_backward_impl(a, c_prev, tc, dh, dc, dg, hd)
+dispatched! {
+    /// `sum += row` for every `sum.len()`-wide row of `m`.
+    pub fn add_rows(sum: &mut [f32], m: &[f32]) = add_rows_impl, add_rows_avx2, add_rows_avx512;
 }
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn cell_forward_avx512(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
-    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn cell_backward_avx512(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
-    cell_backward_impl(a, c_prev, tc, dh, dc, dg, hd)
+dispatched! {
+    /// `d *= ELU'(z)` given `a = ELU(z)`.
+    pub fn elu_backward(d: &mut [f32], a: &[f32]) = elu_backward_impl, elu_backward_avx2, elu_backward_avx512;
 }
 
 /// 2 = AVX-512F, 1 = AVX2, 0 = baseline.
@@ -157,28 +179,6 @@ fn simd_level() -> u8 {
             0
         }
     })
-}
-
-pub fn cell_forward(g: &mut [f32], bias: Option<&[f32]>, c_prev: &[f32], c: &mut [f32], h: &mut [f32], tc: &mut [f32], hd: usize) {
-    #[cfg(target_arch = "x86_64")]
-    match simd_level() {
-        // SAFETY: the CPU supports the feature (checked at run time).
-        2 => return unsafe { cell_forward_avx512(g, bias, c_prev, c, h, tc, hd) },
-        1 => return unsafe { cell_forward_avx2(g, bias, c_prev, c, h, tc, hd) },
-        _ => {}
-    }
-    cell_forward_impl(g, bias, c_prev, c, h, tc, hd)
-}
-
-pub fn cell_backward(a: &[f32], c_prev: &[f32], tc: &[f32], dh: &[f32], dc: &mut [f32], dg: &mut [f32], hd: usize) {
-    #[cfg(target_arch = "x86_64")]
-    match simd_level() {
-        // SAFETY: the CPU supports the feature (checked at run time).
-        2 => return unsafe { cell_backward_avx512(a, c_prev, tc, dh, dc, dg, hd) },
-        1 => return unsafe { cell_backward_avx2(a, c_prev, tc, dh, dc, dg, hd) },
-        _ => {}
-    }
-    cell_backward_impl(a, c_prev, tc, dh, dc, dg, hd)
 }
 
 #[cfg(test)]

@@ -108,3 +108,35 @@ pub fn join_halves<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnc
     };
     rayon::join(|| pools[0].install(a), || pools[1].install(b))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The LSTM's weight gradients as one product over `[x | h]` (what `lstm::backward` does)
+    /// equal the two separate products.
+    #[test]
+    fn merged_weight_gradients_equal_separate_products() {
+        let r = |n: usize, k: usize| (0..n).map(|i| ((i * 7919 + k) % 1000) as f32 * 1e-3 - 0.5).collect::<Vec<f32>>();
+        let (rows, inp, hd, g4) = (3000usize, 47usize, 64usize, 256usize);
+        let (dg, x, h) = (r(rows * g4, 1), r(rows * inp, 2), r(rows * hd, 3));
+        let (mut gih, mut ghh) = (vec![0.0f32; g4 * inp], vec![0.0f32; g4 * hd]);
+        add_at_b(&mut gih, &dg, &x, rows, g4, inp);
+        add_at_b(&mut ghh, &dg, &h, rows, g4, hd);
+        let w = inp + hd;
+        let mut xh = vec![0.0f32; rows * w];
+        for ((d, a), b) in xh.chunks_exact_mut(w).zip(x.chunks_exact(inp)).zip(h.chunks_exact(hd)) {
+            d[..inp].copy_from_slice(a);
+            d[inp..].copy_from_slice(b);
+        }
+        let mut merged = vec![0.0f32; g4 * w];
+        add_at_b(&mut merged, &dg, &xh, rows, g4, w);
+        for rr in 0..g4 {
+            for c in 0..w {
+                let sep = if c < inp { gih[rr * inp + c] } else { ghh[rr * hd + c - inp] };
+                let m = merged[rr * w + c];
+                assert!((m - sep).abs() <= 1e-4 * (1.0 + sep.abs()), "row {rr} col {c}: merged {m} separate {sep}");
+            }
+        }
+    }
+}

@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use crate::kernels::{cell_backward, cell_forward};
-use crate::linalg::{add_at_b, give, matmul, take, take_zeroed};
+use crate::linalg::{give, matmul, take, take_zeroed};
 use crate::params::{LstmSpec, ModelSpec};
 
 /// Rows per parallel task of the element-wise cell loops.
@@ -121,7 +121,6 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     let mut dg = take(t_len * n * g4);
     let mut dh_next = take_zeroed(nh);
     let mut dc_next = take_zeroed(nh);
-    let mut dh = take(nh);
     // Column sums of each step's dg, per block of ROWS rows, summed in order at the end (the
     // bias gradient). Taken while a block is in cache instead of in another pass over all of dg,
     // and in fixed blocks, so the result does not depend on rayon's work stealing.
@@ -131,19 +130,14 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
         let a = &tape.gates[t * n * g4..(t + 1) * n * g4];
         let c_prev = &tape.c[t * nh..(t + 1) * nh];
         let tc = &tape.tanh_c[t * nh..(t + 1) * nh];
-        dh.iter_mut().zip(&d_out[t * nh..(t + 1) * nh]).zip(&dh_next).for_each(|((d, o), r)| *d = o + r);
         let dgt = &mut dg[t * n * g4..(t + 1) * n * g4];
+        let d_out_t = &d_out[t * nh..(t + 1) * nh];
         dgt.par_chunks_mut(ROWS * g4)
             .zip(dc_next.par_chunks_mut(ROWS * hd))
             .zip(a.par_chunks(ROWS * g4).zip(c_prev.par_chunks(ROWS * hd)))
-            .zip(tc.par_chunks(ROWS * hd).zip(dh.par_chunks(ROWS * hd)))
+            .zip(tc.par_chunks(ROWS * hd).zip(d_out_t.par_chunks(ROWS * hd).zip(dh_next.par_chunks(ROWS * hd))))
             .zip(partial[t * blocks * g4..(t + 1) * blocks * g4].par_chunks_mut(g4))
-            .for_each(|((((dg, dc), (a, cp)), (tc, dh)), sum)| {
-                cell_backward(a, cp, tc, dh, dc, dg, hd);
-                for row in dg.chunks_exact(g4) {
-                    sum.iter_mut().zip(row).for_each(|(s, d)| *s += d);
-                }
-            });
+            .for_each(|((((dg, dc), (a, cp)), (tc, (d_out, dh_next))), sum)| cell_backward(a, cp, tc, d_out, dh_next, dc, dg, sum, hd));
         if t > 0 {
             matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
         }
@@ -157,8 +151,30 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     }
     let rows = t_len * n;
     let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
-    add_at_b(&mut grads[off(l.w_hh)], &dg, &tape.h[..rows * hd], rows, g4, hd);
-    add_at_b(&mut grads[off(l.w_ih)], &dg, x, rows, g4, l.input);
+    // Both weight gradients from one product, dgᵀ·[x | h], computed as ([x | h]ᵀ·dg)ᵀ like
+    // `add_at_b`: its (input + hidden)-wide operand fills gemm's 64-row blocks better than a
+    // 47- and a 64-wide one do apart (`benchmarks.md`, session 16), which pays for the copy.
+    let (inp, w) = (l.input, l.input + hd);
+    let mut xh = take(rows * w);
+    xh.par_chunks_mut(w * 256).zip(x.par_chunks(inp * 256).zip(tape.h[..rows * hd].par_chunks(hd * 256))).for_each(|(d, (a, b))| {
+        for ((d, a), b) in d.chunks_exact_mut(w).zip(a.chunks_exact(inp)).zip(b.chunks_exact(hd)) {
+            d[..inp].copy_from_slice(a);
+            d[inp..].copy_from_slice(b);
+        }
+    });
+    let mut t = take(w * g4);
+    matmul(&mut t, &xh, &dg, w, rows, g4, true, false, false);
+    for (idx, cols) in [(l.w_ih, 0..inp), (l.w_hh, inp..w)] {
+        let dst = &mut grads[off(idx)];
+        let width = cols.len();
+        for r in 0..g4 {
+            for (j, c) in cols.clone().enumerate() {
+                dst[r * width + j] += t[c * g4 + r];
+            }
+        }
+    }
+    give(xh);
+    give(t);
     let mut db = vec![0.0f32; g4];
     for s in partial.chunks_exact(g4) {
         db.iter_mut().zip(s).for_each(|(a, b)| *a += b);
@@ -166,7 +182,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     for idx in [l.b_ih, l.b_hh] {
         grads[off(idx)].iter_mut().zip(&db).for_each(|(g, d)| *g += d);
     }
-    for v in [dg, dh_next, dc_next, dh, partial] {
+    for v in [dg, dh_next, dc_next, partial] {
         give(v);
     }
 }

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Usage: tools/e2e-vs-python-stack.sh [ROBOTS=1024] [ITERATIONS=40] [REPS=1]
+# End-to-end training iteration (collection + update) of afrl against the Python stack a user
+# would put together (rsl_rl 5.5.1 on torch CPU training tools/python_g1_stack.py, a MuJoCo-Python
+# batch env of the same G1 task on afrl's own MJCF), side by side on this machine, 2 threads each.
+# afrl runs twice per repetition: its default config (the mirrored twins) and plain PPO
+# (`ppo.symmetry = "none"`, what the Python stack runs). Both at ROBOTS robots x 24 steps, the
+# in-training evaluation off (the Python stack has none). Means skip iteration 1 in both.
+# Prints one JSON line per run, then the ratios. Run it on an otherwise idle machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROBOTS=${1:-1024}
+ITERS=${2:-40}
+REPS=${3:-1}
+VENV=runs/rsl-venv
+A=${BIN:-target/release/afrl}
+[ -x "$A" ] || { echo "missing $A: run 'cargo build --release' first" >&2; exit 1; }
+if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c "import mujoco, rsl_rl" 2>/dev/null; then
+    [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+    "$VENV/bin/pip" install torch==2.15.0 rsl-rl-lib==5.5.1 mujoco==3.17.0
+fi
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+
+# One afrl run: mean collection / update / iteration seconds over iterations 2..N from its scalars.
+afrl_run() {
+    local label=$1; shift
+    local name="e2e-$label-$$-$RANDOM"
+    "$A" train --run-name "$name" --set train.runs_dir="\"$TMP\"" --set train.num_robots="$ROBOTS" \
+        --set train.iterations="$ITERS" --set train.eval.interval=0 --set train.save_interval=100000 --quiet "$@" > "$TMP/$name.log" 2>&1
+    python3 - "$TMP/$name/scalars.jsonl" "$label" "$ROBOTS" <<'PY'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])][1:]
+c = sum(r["Perf/collection_time"] for r in rows) / len(rows)
+u = sum(r["Perf/learning_time"] for r in rows) / len(rows)
+print(json.dumps({"impl": "afrl", "variant": sys.argv[2], "robots": int(sys.argv[3]), "iterations": len(rows) + 1,
+                  "collection_seconds_mean": c, "update_seconds_mean": u, "iteration_seconds_mean": c + u,
+                  "mean_episode_length_last": rows[-1].get("Train/mean_episode_length")}))
+PY
+}
+
+"$A" model --out "$TMP/g1.xml" > /dev/null
+lines=()
+for ((i = 1; i <= REPS; i++)); do
+    lines+=("$(afrl_run default)")
+    echo "${lines[-1]}"
+    lines+=("$(afrl_run plain --set ppo.symmetry='"none"')")
+    echo "${lines[-1]}"
+    lines+=("$("$VENV/bin/python" tools/python_g1_stack.py --robots "$ROBOTS" --steps 24 --iterations "$ITERS" --threads 2 --seed "$i" --xml "$TMP/g1.xml" --json 2>/dev/null | grep '^{' | tail -n 1)")
+    echo "${lines[-1]}"
+done
+printf '%s\n' "${lines[@]}" | python3 -c '
+import json, sys
+rows = [json.loads(l) for l in sys.stdin if l.strip()]
+py = [r for r in rows if r["impl"] != "afrl"]
+for variant in ("default", "plain"):
+    a = [r for r in rows if r.get("variant") == variant]
+    for k in ("collection_seconds_mean", "update_seconds_mean", "iteration_seconds_mean"):
+        q = [x[k] / p[k] for x, p in zip(a, py)]
+        print(f"afrl {variant} / python stack, {k}: " + " ".join(f"{v:.3f}" for v in q) + f"  mean {sum(q) / len(q):.3f}")
+'
