@@ -2,10 +2,17 @@
 # Usage: tools/e2e-vs-python-stack.sh [ROBOTS=1024] [ITERATIONS=40] [REPS=1]
 # End-to-end training iteration (collection + update) of afrl against the Python stack a user
 # would put together (rsl_rl 5.5.1 on torch CPU training tools/python_g1_stack.py, a MuJoCo-Python
-# batch env of the same G1 task on afrl's own MJCF), side by side on this machine, 2 threads each.
-# afrl runs twice per repetition: its default config (the mirrored twins) and plain PPO
-# (`ppo.symmetry = "none"`, what the Python stack runs). Both at ROBOTS robots x 24 steps, the
-# in-training evaluation off (the Python stack has none). Means skip iteration 1 in both.
+# batch env of the same G1 task on afrl's own MJCF), side by side on this machine, 2 threads each,
+# ROBOTS robots x 24 steps, the in-training evaluation off (the Python stack has none).
+# Per repetition, alternating:
+#   afrl default      its default config: the mirrored twins, 16 buckets of shared models;
+#   afrl plain        the same with ppo.symmetry = "none" (the PPO the Python stack runs);
+#   afrl plain-own    plain with env.domain_rand.buckets = 0 (a model per robot, as in session 15);
+#   python own        a model per robot;
+#   python buckets16  16 shared models, as afrl's default.
+# Ratios: default / python own (the issue's measure), plain-own / python own and plain / python
+# buckets16 (the same work on both sides). Means skip iteration 1 everywhere.
+# AFRL_SETS adds settings to every afrl run (e.g. AFRL_SETS="--set env.threads=2").
 # Prints one JSON line per run, then the ratios. Run it on an otherwise idle machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,6 +26,7 @@ if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c "import mujoco, rsl_rl
     [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
     "$VENV/bin/pip" install torch==2.15.0 rsl-rl-lib==5.5.1 mujoco==3.17.0
 fi
+read -r -a AFRL_EXTRA <<< "${AFRL_SETS:-}"
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 
@@ -27,7 +35,7 @@ afrl_run() {
     local label=$1; shift
     local name="e2e-$label-$$-$RANDOM"
     "$A" train --run-name "$name" --set train.runs_dir="\"$TMP\"" --set train.num_robots="$ROBOTS" \
-        --set train.iterations="$ITERS" --set train.eval.interval=0 --set train.save_interval=100000 --quiet "$@" > "$TMP/$name.log" 2>&1
+        --set train.iterations="$ITERS" --set train.eval.interval=0 --set train.save_interval=100000 --quiet "${AFRL_EXTRA[@]}" "$@" > "$TMP/$name.log" 2>&1
     python3 - "$TMP/$name/scalars.jsonl" "$label" "$ROBOTS" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])][1:]
@@ -41,21 +49,24 @@ PY
 
 "$A" model --out "$TMP/g1.xml" > /dev/null
 lines=()
+py_run() {
+    local label=$1; shift
+    "$VENV/bin/python" tools/python_g1_stack.py --robots "$ROBOTS" --steps 24 --iterations "$ITERS" --threads 2 --seed "$i" --xml "$TMP/g1.xml" --json "$@" 2>/dev/null \
+        | grep '^{' | tail -n 1 | python3 -c 'import json, sys; d = json.loads(sys.stdin.read()); d["variant"] = sys.argv[1]; print(json.dumps(d))' "$label"
+}
 for ((i = 1; i <= REPS; i++)); do
-    lines+=("$(afrl_run default)")
-    echo "${lines[-1]}"
-    lines+=("$(afrl_run plain --set ppo.symmetry='"none"')")
-    echo "${lines[-1]}"
-    lines+=("$("$VENV/bin/python" tools/python_g1_stack.py --robots "$ROBOTS" --steps 24 --iterations "$ITERS" --threads 2 --seed "$i" --xml "$TMP/g1.xml" --json 2>/dev/null | grep '^{' | tail -n 1)")
-    echo "${lines[-1]}"
+    lines+=("$(afrl_run default)"); echo "${lines[-1]}"
+    lines+=("$(afrl_run plain --set ppo.symmetry='"none"')"); echo "${lines[-1]}"
+    lines+=("$(afrl_run plain-own --set ppo.symmetry='"none"' --set env.domain_rand.buckets=0)"); echo "${lines[-1]}"
+    lines+=("$(py_run own)"); echo "${lines[-1]}"
+    lines+=("$(py_run buckets16 --buckets 16)"); echo "${lines[-1]}"
 done
 printf '%s\n' "${lines[@]}" | python3 -c '
 import json, sys
 rows = [json.loads(l) for l in sys.stdin if l.strip()]
-py = [r for r in rows if r["impl"] != "afrl"]
-for variant in ("default", "plain"):
-    a = [r for r in rows if r.get("variant") == variant]
+by = lambda impl, v: [r for r in rows if (r["impl"] == "afrl") == (impl == "afrl") and r["variant"] == v]
+for a, p in (("default", "own"), ("plain-own", "own"), ("plain", "buckets16")):
     for k in ("collection_seconds_mean", "update_seconds_mean", "iteration_seconds_mean"):
-        q = [x[k] / p[k] for x, p in zip(a, py)]
-        print(f"afrl {variant} / python stack, {k}: " + " ".join(f"{v:.3f}" for v in q) + f"  mean {sum(q) / len(q):.3f}")
+        q = [x[k] / y[k] for x, y in zip(by("afrl", a), by("python", p))]
+        print(f"afrl {a} / python {p}, {k}: " + " ".join(f"{v:.3f}" for v in q) + f"  mean {sum(q) / len(q):.3f}")
 '

@@ -28,7 +28,9 @@ What is the same as afrl's env (crates/afrl-sim, default EnvConfig on the plane)
   positions 1e-15, foot velocities 2e-14, torques 2e-12 apart.
 * Physics stepping: one `mujoco.rollout.Rollout(nthread=T)` (persistent pool) call per policy step,
   nstep = 4, from each robot's full physics state; one MjModel per robot (friction and base mass
-  differ per robot), T MjData.
+  differ per robot), T MjData. `--buckets K` draws K models instead, each shared by a contiguous
+  block of robots, as afrl's `env.domain_rand.buckets = K` (its default on the plane since
+  session 16 is 16).
 * Randomization (afrl defaults): robot friction U[0.1, 1.25] combined with the ground's 1.0 by the
   mean (afrl's `friction_combine = average`), written to the sliding friction of every robot geom
   (robot geoms have contact priority); pelvis mass + U[-1, 3] kg, then mj_setConst, as afrl does.
@@ -263,7 +265,7 @@ def wrap_to_pi(a):
 class G1BatchEnv:
     """N G1 robots on afrl's plane, stepped by mujoco.rollout; everything else vectorized in numpy."""
 
-    def __init__(self, n, threads, seed, xml, noise=True, randomize=True, pushes=True, warmstart="fd"):
+    def __init__(self, n, threads, seed, xml, noise=True, randomize=True, pushes=True, warmstart="fd", buckets=0):
         self.n, self.noise, self.pushes, self.warmstart_mode = n, noise, pushes, warmstart
         self.rng = np.random.default_rng(seed)
         base = mujoco.MjModel.from_xml_string(with_sensors(xml))
@@ -293,18 +295,23 @@ class G1BatchEnv:
         self.QP, self.QV = slice(1, 1 + nq), slice(1 + nq, 1 + nq + nv)
         self.nq, self.nv, self.nsens = nq, nv, base.nsensordata
 
-        # One model per robot, as a Python user randomizes per robot.
+        # One model per robot, as a Python user randomizes per robot; or, with `buckets` = K > 0,
+        # K models, each drawn once and shared by a contiguous block of robots (robot i in block
+        # i K / n), as afrl's `env.domain_rand.buckets` does.
         scratch = mujoco.MjData(base)
-        self.friction = self.rng.uniform(*FRICTION_RANGE, n) if randomize else np.ones(n)
-        self.added_mass = self.rng.uniform(*ADDED_MASS_RANGE, n) if randomize else np.zeros(n)
+        k = buckets if buckets > 0 else n
+        self.friction = self.rng.uniform(*FRICTION_RANGE, k) if randomize else np.ones(k)
+        self.added_mass = self.rng.uniform(*ADDED_MASS_RANGE, k) if randomize else np.zeros(k)
         nominal_mass = base.body_mass[pelvis]
-        self.models = []
-        for i in range(n):
+        drawn = []
+        for i in range(k):
             m = copy.deepcopy(base)
             m.geom_friction[robot_geoms, 0] = 0.5 * (self.friction[i] + GROUND_FRICTION) if randomize else 1.0
             m.body_mass[pelvis] = nominal_mass + self.added_mass[i]
             mujoco.mj_setConst(m, scratch)
-            self.models.append(m)
+            drawn.append(m)
+        self.models = [drawn[i * k // n] for i in range(n)]
+        self.friction, self.added_mass = self.friction[[i * k // n for i in range(n)]], self.added_mass[[i * k // n for i in range(n)]]
         self.base = base
         self.datas = [mujoco.MjData(base) for _ in range(max(1, threads))]
         self.pool = mj_rollout.Rollout(nthread=threads if threads > 1 else 0)
@@ -733,6 +740,7 @@ def main():
     ap.add_argument("--threads", type=int, default=2, help="rollout threads, torch.set_num_threads, OMP_NUM_THREADS")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--xml", help="afrl's G1 MJCF (default: written by target/release/afrl model)")
+    ap.add_argument("--buckets", type=int, default=0, help="K > 0: K randomized models, each shared by a block of robots (afrl's env.domain_rand.buckets); 0: one per robot")
     ap.add_argument("--warmstart", choices=["fd", "none"], default="fd", help="solver warm start passed to rollout")
     ap.add_argument("--json", action="store_true", help="print one JSON line at the end")
     ap.add_argument("--verbose", action="store_true", help="one line per iteration on stderr")
@@ -749,7 +757,7 @@ def main():
 
     worst, _ = servo_equivalence(xml)
     t_build = time.perf_counter()
-    env = RslG1VecEnv(G1BatchEnv(a.robots, a.threads, a.seed, xml, warmstart=a.warmstart))
+    env = RslG1VecEnv(G1BatchEnv(a.robots, a.threads, a.seed, xml, warmstart=a.warmstart, buckets=a.buckets))
     build_seconds = time.perf_counter() - t_build
     cfg = train_cfg(a.steps)
     import contextlib, io
@@ -800,6 +808,7 @@ def main():
         "mean_episode_length_last": runner.logger.lengths[-1],
         "fault_resets": env.env.fault_resets,
         "warmstart": a.warmstart,
+        "buckets": a.buckets,
         "servo_equivalence_max_abs_diff": worst,
         "timing_source": "rsl_rl OnPolicyRunner.learn collect_time/learn_time (Logger.log); means over iterations 2..N",
         "torch": torch.__version__,

@@ -5,12 +5,13 @@
 #
 #   tools/time-to-walk-study.sh VARIANT SEED [MAX_ITERATIONS]
 #
-# VARIANT: default (since session 15 the G1 task's default: 512 robots, `ppo.symmetry = "augment"`),
-# or features joined by "+": plain (`ppo.symmetry = "none"`; plain+robots1024 is the default before
-# session 15), symmetry (the mirrored twins of `ppo.symmetry = "augment"`), mirror-loss
-# (`ppo.symmetry = "mirror-loss"`), buckets16
-# (`env.domain_rand.buckets = 16`: robots share one MuJoCo model per bucket), robotsN
-# (`train.num_robots = N` instead of the default); e.g. mirror-loss+buckets16. Runs go to
+# VARIANT: default (since session 16 the G1 task's default: 512 robots, `ppo.symmetry = "augment"`,
+# 16 buckets sharing one model each on the plane), or features joined by "+": plain
+# (`ppo.symmetry = "none"`), symmetry (the mirrored twins of `ppo.symmetry = "augment"`),
+# mirror-loss (`ppo.symmetry = "mirror-loss"`), bucketsN (`env.domain_rand.buckets = N`; buckets0:
+# every robot its own draw and model), robotsN (`train.num_robots = N` instead of the default).
+# The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
+# plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
 # checkpoint. One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
 # docs/results/training-speed.json).
@@ -21,7 +22,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, buckets16, robotsN joined by +}
+VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -30,7 +31,7 @@ DIR=runs/$RUN
 # The walking criterion, used both on the in-training evaluation and on the 100-robot check.
 SURVIVAL=0.95
 MIN_VX=0.4
-# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, buckets16, robotsN.
+# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
   IFS=+ read -r -a FEATURES <<< "$VARIANT"
@@ -39,9 +40,9 @@ if [ "$VARIANT" != default ]; then
       plain) EXTRA+=(--set ppo.symmetry=none) ;;
       symmetry) EXTRA+=(--set ppo.symmetry=augment) ;;
       mirror-loss) EXTRA+=(--set ppo.symmetry=mirror-loss) ;;
-      buckets16) EXTRA+=(--set env.domain_rand.buckets=16) ;;
+      buckets[0-9]*) EXTRA+=(--set env.domain_rand.buckets=${f#buckets}) ;;
       robots[0-9]*) EXTRA+=(--set train.num_robots=${f#robots}) ;;
-      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, buckets16, robotsN joined by +)" >&2; exit 2 ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN joined by +)" >&2; exit 2 ;;
     esac
   done
 fi

@@ -19,7 +19,9 @@ pub struct BenchEnvArgs {
     /// Physics steps per policy step.
     #[arg(long)]
     decimation: Option<usize>,
-    /// Env config file (TOML); defaults to the built-in G1 training config.
+    /// Env config file (TOML); defaults to the built-in G1 env config. Keys it leaves out take
+    /// the env's own defaults: one model per robot, not the G1 task's 16 shared bucket models on
+    /// the plane (`--shared-buckets 16` compares those).
     #[arg(long)]
     config: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]
@@ -48,7 +50,8 @@ pub struct BenchEnvArgs {
     #[arg(long)]
     boxes: bool,
     /// With `--policy`: also step the terrain with each robot's heightfield window sized to the
-    /// heights inside it (`terrain.tight_window = true`), alternating with the others.
+    /// heights inside it (`terrain.tight_window = true`), alternating with the others; with
+    /// `--boxes` too, one more side has both.
     #[arg(long)]
     tight_window: bool,
     /// Print one JSON object.
@@ -108,9 +111,17 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
         sides.push(("boxes", c));
     }
     if a.tight_window {
-        let mut c = rough;
+        let mut c = rough.clone();
         c.terrain.tight_window = true;
         sides.push(("tight_window", c));
+    }
+    // Both, as `configs/g1-terrain.toml` trains: the heightfield under the slabs is lowered to
+    // each tile's floor, so a tight window can shrink even around a pyramid of slabs.
+    if a.boxes && a.tight_window {
+        let mut c = rough;
+        c.terrain.stairs = afrl_sim::ground::StairsGeometry::Boxes;
+        c.terrain.tight_window = true;
+        sides.push(("boxes_tight_window", c));
     }
     for (_, c) in sides.iter_mut() {
         crate::play::fit_height_scan(c, &actor);
@@ -220,6 +231,13 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
                     "  {spec} with stairs as slabs: {x:.2} x flat, {:.2} x the heightfield stairs ({} transitions/s)",
                     d["boxes_over_heightfield"].as_f64().unwrap_or(f64::NAN),
                     d["boxes_transitions_per_s"]
+                );
+            }
+            if let Some(x) = d["boxes_tight_window_over_flat"].as_f64() {
+                println!(
+                    "  {spec} with slabs and tight windows: {x:.2} x flat, {:.2} x the heightfield stairs ({} transitions/s)",
+                    d["boxes_tight_window_over_heightfield"].as_f64().unwrap_or(f64::NAN),
+                    d["boxes_tight_window_transitions_per_s"]
                 );
             }
         }

@@ -20,10 +20,22 @@ pub struct ConfigFile {
 /// `docs/results/training-speed.md`). A file or `--set` that names `ppo.symmetry` wins.
 pub const TASK_SYMMETRY: afrl_ppo::Symmetry = afrl_ppo::Symmetry::Augment;
 
+/// The G1 task's default of `env.domain_rand.buckets` on the plane. 16 blocks of robots each
+/// draw one friction and one added mass and step one shared MuJoCo model, which made the env
+/// 1.13–1.14 × as fast as per-robot models and copies (`docs/results/benchmarks.md`, session 8).
+/// Two seeds walked in 7.2 and 8.2 min, and their actors kept their robots up under per-robot
+/// draws and in Unitree's MJCF (`docs/results/training-speed.md`, session 16). On a terrain each
+/// robot keeps its own model (its heightfield window lives in it), so buckets would only narrow
+/// the draws there: the default stays 0. The env's own default is 0; a file or `--set` that
+/// names the key wins.
+pub const TASK_PLANE_BUCKETS: usize = 16;
+
 impl Default for ConfigFile {
     fn default() -> Self {
         let ppo = afrl_ppo::PpoConfig { symmetry: TASK_SYMMETRY, ..Default::default() };
-        Self { train: TrainConfig::default(), env: afrl_sim::EnvConfig::default(), ppo, method: MethodConfig::default() }
+        let mut env = afrl_sim::EnvConfig::default();
+        env.domain_rand.buckets = TASK_PLANE_BUCKETS;
+        Self { train: TrainConfig::default(), env, ppo, method: MethodConfig::default() }
     }
 }
 
@@ -177,6 +189,18 @@ impl ConfigFile {
 
 /// Reads a config file (or the defaults), applies overrides, checks every table.
 pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile> {
+    load_impl(path, sets, true)
+}
+
+/// A run's own `config.toml` (`train --resume`). It was written with every key of its day, so a
+/// key it lacks was added after the run started and takes the env's or the learner's own
+/// default, which is what the run used, not a newer G1 task default (`ppo.symmetry`,
+/// `env.domain_rand.buckets`).
+pub fn load_saved_run(path: &Path, sets: &[String]) -> Result<ConfigFile> {
+    load_impl(Some(path), sets, false)
+}
+
+fn load_impl(path: Option<&Path>, sets: &[String], task_defaults: bool) -> Result<ConfigFile> {
     let mut doc: toml::Table = match path {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("cannot read config file {}", p.display()))?;
@@ -185,9 +209,23 @@ pub fn load_with_sets(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile
         None => toml::Table::new(),
     };
     apply_sets(&mut doc, sets)?;
-    apply_task_defaults(&mut doc);
+    if task_defaults {
+        apply_task_defaults(&mut doc);
+    } else {
+        // A table left out takes the env's and the learner's own defaults, not
+        // `ConfigFile::default()`'s task defaults.
+        for t in ["env", "ppo"] {
+            doc.entry(t).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        }
+    }
+    let buckets_named = !task_defaults || doc.get("env").and_then(|e| e.get("domain_rand")).and_then(|d| d.get("buckets")).is_some();
     let where_ = || path.map_or("in the built-in config".to_string(), |p| format!("in config file {}", p.display()));
-    let cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
+    let mut cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
+    // After the sets, so that `--set env.terrain.spec=...` decides it too.
+    if !buckets_named {
+        let plane = matches!(cfg.env.terrain.parsed_spec(), Ok(afrl_terrain::TerrainSpec::Plane));
+        cfg.env.domain_rand.buckets = if plane { TASK_PLANE_BUCKETS } else { 0 };
+    }
     cfg.validate().with_context(where_)?;
     Ok(cfg)
 }
@@ -197,12 +235,17 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str) -> Result<T> {
 }
 
 /// Loads a config file (or the defaults) and checks every value.
+#[cfg(test)]
 pub fn load(path: Option<&Path>) -> Result<ConfigFile> {
     load_with_sets(path, &[])
 }
 
+/// The env config of a file (or the built-in one) for commands that do not train (`play`,
+/// `eval`, `bench env`, `terrain`): keys the file leaves out take the env's own defaults, not the
+/// G1 task's training defaults (`TASK_PLANE_BUCKETS`), so `afrl bench env` keeps comparing
+/// against one model per robot unless asked (`--shared-buckets`).
 pub fn env_config(path: Option<&Path>) -> Result<afrl_sim::EnvConfig> {
-    Ok(load(path)?.env)
+    Ok(load_impl(path, &[], false)?.env)
 }
 
 #[cfg(test)]
@@ -239,7 +282,40 @@ mod tests {
     }
 
     #[test]
-    fn every_shipped_config_pins_symmetry_and_robots_as_its_recorded_runs_used() {
+    fn the_g1_task_shares_16_bucket_models_on_the_plane_and_none_on_a_terrain() {
+        assert_eq!(load(None).unwrap().env.domain_rand.buckets, TASK_PLANE_BUCKETS);
+        assert_eq!(ConfigFile::default().env.domain_rand.buckets, TASK_PLANE_BUCKETS);
+        assert_eq!(load_text("[env.domain_rand]\npush_robots = false\n", &[]).unwrap().env.domain_rand.buckets, TASK_PLANE_BUCKETS);
+        // A terrain, from the file or from a --set, keeps every robot's own draw.
+        assert_eq!(load_text("[env.terrain]\nspec = \"grid\"\n", &[]).unwrap().env.domain_rand.buckets, 0);
+        assert_eq!(load_with_sets(None, &["env.terrain.spec=stairs:0.1".into()]).unwrap().env.domain_rand.buckets, 0);
+        assert_eq!(load_with_sets(None, &["env.terrain.spec=flat".into()]).unwrap().env.domain_rand.buckets, 0);
+        // Named, the key wins either way.
+        assert_eq!(load_text("[env.domain_rand]\nbuckets = 0\n", &[]).unwrap().env.domain_rand.buckets, 0);
+        assert_eq!(load_with_sets(None, &["env.domain_rand.buckets=4".into()]).unwrap().env.domain_rand.buckets, 4);
+        assert_eq!(load_text("[env.terrain]\nspec = \"grid\"\n", &["env.domain_rand.buckets=8"]).unwrap().env.domain_rand.buckets, 8);
+        // The env's own default is unchanged.
+        assert_eq!(afrl_sim::EnvConfig::default().domain_rand.buckets, 0);
+    }
+
+    #[test]
+    fn a_saved_run_config_without_newer_keys_keeps_what_the_run_used() {
+        let dir = std::env::temp_dir().join(format!("afrl-config-test-saved-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("config.toml");
+        std::fs::write(&path, "[train]\nnum_robots = 64\n").unwrap();
+        let cfg = load_saved_run(&path, &[]).unwrap();
+        assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets, cfg.train.num_robots), (Symmetry::None, 0, 64));
+        let cfg = load_saved_run(&path, &["ppo.symmetry=mirror-loss".into()]).unwrap();
+        assert_eq!(cfg.ppo.symmetry, Symmetry::MirrorLoss);
+        // The same file as a new run's config gets the task's defaults.
+        let cfg = load(Some(&path)).unwrap();
+        assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets), (Symmetry::Augment, TASK_PLANE_BUCKETS));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn every_shipped_config_pins_symmetry_robots_and_buckets_as_its_recorded_runs_used() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
         let mut n = 0;
         for sub in ["", "ablation", "ablation-fork", "af-rl"] {
@@ -251,6 +327,9 @@ mod tests {
                     assert!(text.lines().any(|l| l.trim_start().starts_with("num_robots")), "{} leaves train.num_robots to the default", p.display());
                     let cfg = load(Some(&p)).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
                     assert_eq!(cfg.train.num_robots, 1024, "{}", p.display());
+                    if matches!(cfg.env.terrain.parsed_spec(), Ok(afrl_terrain::TerrainSpec::Plane)) {
+                        assert!(text.lines().any(|l| l.trim_start().starts_with("buckets")), "{} leaves env.domain_rand.buckets to the task default", p.display());
+                    }
                     n += 1;
                 }
             }

@@ -164,6 +164,9 @@ pub fn evaluation_config(
     let mut cfg = base.clone().for_evaluation();
     if conditions.randomize {
         cfg.domain_rand = base.domain_rand.clone();
+        // Every evaluated robot draws its own friction and mass, whatever buckets it trained
+        // with: the stricter test, and the one the paper's randomized trials describe.
+        cfg.domain_rand.buckets = 0;
     }
     if conditions.noise {
         cfg.noise = base.noise.clone();

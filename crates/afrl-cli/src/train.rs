@@ -33,7 +33,9 @@ pub struct TrainArgs {
     /// curriculum; the new config's env must match the checkpoint's, except reward settings other
     /// than the scales, such as `env.rewards.feet_swing_clearance_radius`), counted from iteration 0
     /// under the new config: e.g. the fuzzy controllers switched on mid-training, in a run
-    /// directory of its own (a pipeline phase with `carry = "state"`).
+    /// directory of its own (a pipeline phase with `carry = "state"`). With another
+    /// `train.seed` or `ppo.seed` than the source run's, the robots and the learner draw from
+    /// new random streams: replicates of one state.
     #[arg(long, conflicts_with_all = ["resume", "init_from"])]
     pub continue_from: Option<PathBuf>,
     /// No progress bar (one line per iteration instead).
@@ -134,8 +136,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let lead = comm.rank() == 0;
     let (root, cfg): (PathBuf, ConfigFile) = if let Some(ckpt) = &a.resume {
         let root = run_dir_of_checkpoint(ckpt)?;
-        let cfg_path = a.config.clone().unwrap_or_else(|| root.join("config.toml"));
-        (root, config_file::load_with_sets(Some(&cfg_path), &a.sets)?)
+        let cfg = match &a.config {
+            Some(c) => config_file::load_with_sets(Some(c), &a.sets)?,
+            None => config_file::load_saved_run(&root.join("config.toml"), &a.sets)?,
+        };
+        (root, cfg)
     } else {
         let cfg = config_file::load_with_sets(a.config.as_deref(), &a.sets)?;
         let name = a.run_name.clone().unwrap_or_else(|| {
@@ -198,6 +203,19 @@ pub fn run(a: TrainArgs) -> Result<()> {
         resume(&mut learner, &mut task, src, &src_run, comm).with_context(|| format!("continuing from {}", src.display()))?;
         if lead {
             eprintln!("continuing the whole state of {} (its iteration {}) as iteration 0 of {}", src.display(), learner.iteration, run.root.display());
+        }
+        // Another seed than the source run's makes this a replicate: new random streams from
+        // the same state. The same seeds continue the source's streams, as a resume would.
+        let src_cfg = config_file::load_saved_run(&src_run.root.join("config.toml"), &[]).context("--continue-from: reading the source run's config")?;
+        if (src_cfg.train.seed, src_cfg.ppo.seed) != (t.seed, cfg.ppo.seed) {
+            task.env.reseed(t.seed);
+            learner.reseed(cfg.ppo.seed, comm.rank());
+            if lead {
+                eprintln!(
+                    "new random streams from train.seed = {} and ppo.seed = {} (the source run had {} and {})",
+                    t.seed, cfg.ppo.seed, src_cfg.train.seed, src_cfg.ppo.seed
+                );
+            }
         }
         // The phase counts its own iterations (schedules, evaluations, checkpoints, the
         // supervisor's start) from here.

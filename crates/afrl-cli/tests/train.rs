@@ -565,3 +565,33 @@ fn a_state_phase_goes_on_with_the_robots_and_optimizer_of_the_phase_before() {
     let _ = std::fs::remove_dir_all(&state);
     let _ = std::fs::remove_dir_all(&weights);
 }
+
+/// `--continue-from` with the source run's seeds continues its random streams (two forks are
+/// the same run); with other seeds it forks a replicate: new streams, as repeatable as any run.
+#[test]
+fn a_fork_with_another_seed_is_a_repeatable_replicate() {
+    let runs = runs_dir("fork-seed");
+    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "r"]);
+    assert_eq!(code, 0, "{err}");
+    let ckpt = runs.join("r/checkpoints/model_2.safetensors");
+    let ckpt = ckpt.to_str().unwrap();
+    let fork = |name: &str, seed: Option<u64>| {
+        let mut sets = tiny(&runs, 2);
+        if let Some(s) = seed {
+            sets.push(format!("train.seed={s}"));
+            sets.push(format!("ppo.seed={s}"));
+        }
+        let (code, _, err) = train(&sets, &["--continue-from", ckpt, "--run-name", name]);
+        assert_eq!(code, 0, "{err}");
+        (numbers(&runs.join(name)), err)
+    };
+    let (same_a, err_a) = fork("same-a", None);
+    let (same_b, _) = fork("same-b", None);
+    assert!(!err_a.contains("new random streams"), "{err_a}");
+    assert_eq!(same_a, same_b);
+    let (other_a, err) = fork("other-a", Some(7));
+    let (other_b, _) = fork("other-b", Some(7));
+    assert!(err.contains("new random streams from train.seed = 7 and ppo.seed = 7"), "{err}");
+    assert_eq!(other_a, other_b);
+    assert_ne!(other_a, same_a);
+}

@@ -338,6 +338,13 @@ impl Learner {
         }
     }
 
+    /// A new stream for the action noise and the mini-batch order from `seed`, e.g. for a
+    /// replicate forked from a checkpoint (whose stream it would otherwise continue); on
+    /// process `rank` as `set_noise_stream`.
+    pub fn reseed(&mut self, seed: u64, rank: usize) {
+        self.rng = Pcg64::seed_from_u64(seed ^ 0x5eed_f0e4_0000_0001 ^ (rank as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    }
+
     /// Process 0's weights on every process (a fresh or `--init-from` start).
     pub fn broadcast_weights(&mut self, comm: &dyn Collective) {
         comm.broadcast_f32(&mut self.params);

@@ -242,6 +242,16 @@ impl VecEnv {
         self.robots.len()
     }
 
+    /// Gives every robot a new random stream from `seed` (and its global index), keeping its
+    /// state: replicates forked from one snapshot (`train --continue-from` with another
+    /// `train.seed`) draw different commands, pushes, resets and noise from the fork on.
+    /// Randomized models stay as they are.
+    pub fn reseed(&mut self, seed: u64) {
+        for r in &mut self.robots {
+            r.state.rng = crate::robot::robot_stream(seed, r.index, crate::robot::Stream::Reseed);
+        }
+    }
+
     /// Puts one robot in a given physical state (MuJoCo qpos, qvel) and rewrites its
     /// observations; its command, previous action and episode clock stay. For tests and
     /// analysis (e.g. checking the mirror maps on real observations).

@@ -32,6 +32,8 @@ pub(crate) enum Stream {
     InitialLevel,
     /// The randomization of a bucket of robots (`domain_rand.buckets`), by bucket index.
     Bucket,
+    /// A robot's draws after its env was reseeded (`VecEnv::reseed`).
+    Reseed,
 }
 
 /// One PCG stream per robot and purpose, from the env seed and the robot's global index: what
@@ -41,6 +43,7 @@ pub(crate) fn robot_stream(seed: u64, index: usize, stream: Stream) -> Pcg64 {
         Stream::Robot => 0xcafe_f00d_d15e_a5e5,
         Stream::InitialLevel => 0x1e7e_1000_5eed_0001,
         Stream::Bucket => 0xb0c4_e7ed_4a2d_0001,
+        Stream::Reseed => 0x5eed_f0e4_0000_0001,
     };
     Pcg64::new(key ^ ((seed as u128) << 64), index as u128)
 }
