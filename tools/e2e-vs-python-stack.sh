@@ -34,8 +34,10 @@ trap 'rm -rf "$TMP"' EXIT
 afrl_run() {
     local label=$1; shift
     local name="e2e-$label-$$-$RANDOM"
-    "$A" train --run-name "$name" --set train.runs_dir="\"$TMP\"" --set train.num_robots="$ROBOTS" \
-        --set train.iterations="$ITERS" --set train.eval.interval=0 --set train.save_interval=100000 --quiet "${AFRL_EXTRA[@]}" "$@" > "$TMP/$name.log" 2>&1
+    # Two threads, as the Python stack gets (env.threads = 0 would take every logical CPU).
+    RAYON_NUM_THREADS=2 "$A" train --run-name "$name" --set train.runs_dir="\"$TMP\"" --set train.num_robots="$ROBOTS" \
+        --set train.iterations="$ITERS" --set train.eval.interval=0 --set train.save_interval=100000 --set env.threads=2 \
+        --quiet "${AFRL_EXTRA[@]}" "$@" > "$TMP/$name.log" 2>&1 || { echo "afrl $label failed:" >&2; tail -n 20 "$TMP/$name.log" >&2; exit 1; }
     python3 - "$TMP/$name/scalars.jsonl" "$label" "$ROBOTS" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])][1:]
@@ -51,7 +53,7 @@ PY
 lines=()
 py_run() {
     local label=$1; shift
-    "$VENV/bin/python" tools/python_g1_stack.py --robots "$ROBOTS" --steps 24 --iterations "$ITERS" --threads 2 --seed "$i" --xml "$TMP/g1.xml" --json "$@" 2>/dev/null \
+    "$VENV/bin/python" tools/python_g1_stack.py --robots "$ROBOTS" --steps 24 --iterations "$ITERS" --threads 2 --seed "$i" --xml "$TMP/g1.xml" --json "$@" 2>"$TMP/python-$label.err" \
         | grep '^{' | tail -n 1 | python3 -c 'import json, sys; d = json.loads(sys.stdin.read()); d["variant"] = sys.argv[1]; print(json.dumps(d))' "$label"
 }
 for ((i = 1; i <= REPS; i++)); do

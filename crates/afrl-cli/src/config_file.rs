@@ -200,6 +200,16 @@ pub fn load_saved_run(path: &Path, sets: &[String]) -> Result<ConfigFile> {
     load_impl(Some(path), sets, false)
 }
 
+/// `--config PATH` of `afrl train`: a run directory's own `config.toml` (beside its
+/// `checkpoints/`) is read as `load_saved_run` reads it, so that a resume, a fork or a new run
+/// from another run's config keeps what that run used; any other file as `load_with_sets`.
+pub fn load_train_config(path: Option<&Path>, sets: &[String]) -> Result<ConfigFile> {
+    match path {
+        Some(p) if p.file_name().is_some_and(|n| n == "config.toml") && p.parent().is_some_and(|d| d.join("checkpoints").is_dir()) => load_saved_run(p, sets),
+        _ => load_with_sets(path, sets),
+    }
+}
+
 fn load_impl(path: Option<&Path>, sets: &[String], task_defaults: bool) -> Result<ConfigFile> {
     let mut doc: toml::Table = match path {
         Some(p) => {
@@ -308,9 +318,15 @@ mod tests {
         assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets, cfg.train.num_robots), (Symmetry::None, 0, 64));
         let cfg = load_saved_run(&path, &["ppo.symmetry=mirror-loss".into()]).unwrap();
         assert_eq!(cfg.ppo.symmetry, Symmetry::MirrorLoss);
-        // The same file as a new run's config gets the task's defaults.
+        // The same file as a new run's config gets the task's defaults, unless it is a run
+        // directory's own config.
         let cfg = load(Some(&path)).unwrap();
         assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets), (Symmetry::Augment, TASK_PLANE_BUCKETS));
+        let cfg = load_train_config(Some(&path), &[]).unwrap();
+        assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets), (Symmetry::Augment, TASK_PLANE_BUCKETS));
+        std::fs::create_dir_all(dir.join("checkpoints")).unwrap();
+        let cfg = load_train_config(Some(&path), &[]).unwrap();
+        assert_eq!((cfg.ppo.symmetry, cfg.env.domain_rand.buckets), (Symmetry::None, 0));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

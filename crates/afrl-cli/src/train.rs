@@ -137,12 +137,12 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let (root, cfg): (PathBuf, ConfigFile) = if let Some(ckpt) = &a.resume {
         let root = run_dir_of_checkpoint(ckpt)?;
         let cfg = match &a.config {
-            Some(c) => config_file::load_with_sets(Some(c), &a.sets)?,
+            Some(c) => config_file::load_train_config(Some(c), &a.sets)?,
             None => config_file::load_saved_run(&root.join("config.toml"), &a.sets)?,
         };
         (root, cfg)
     } else {
-        let cfg = config_file::load_with_sets(a.config.as_deref(), &a.sets)?;
+        let cfg = config_file::load_train_config(a.config.as_deref(), &a.sets)?;
         let name = a.run_name.clone().unwrap_or_else(|| {
             std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs().to_string()).unwrap_or_else(|_| "run".into())
         });

@@ -155,6 +155,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     // `add_at_b`: its (input + hidden)-wide operand fills gemm's 64-row blocks better than a
     // 47- and a 64-wide one do apart (`benchmarks.md`, session 16), which pays for the copy.
     let (inp, w) = (l.input, l.input + hd);
+    assert_eq!(x.len(), rows * inp, "lstm backward: x holds {} floats for {rows} rows of {inp}", x.len());
     let mut xh = take(rows * w);
     xh.par_chunks_mut(w * 256).zip(x.par_chunks(inp * 256).zip(tape.h[..rows * hd].par_chunks(hd * 256))).for_each(|(d, (a, b))| {
         for ((d, a), b) in d.chunks_exact_mut(w).zip(a.chunks_exact(inp)).zip(b.chunks_exact(hd)) {
