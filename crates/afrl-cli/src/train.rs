@@ -33,7 +33,8 @@ pub struct TrainArgs {
     /// curriculum; the new config's env must match the checkpoint's, except reward settings other
     /// than the scales, such as `env.rewards.feet_swing_clearance_radius`), counted from iteration 0
     /// under the new config: e.g. the fuzzy controllers switched on mid-training, in a run
-    /// directory of its own (a pipeline phase with `carry = "state"`). With another
+    /// directory of its own (a pipeline phase with `carry = "state"`). Without `--config` the
+    /// source run's config is the new one (with `--set` on top). With another
     /// `train.seed` or `ppo.seed` than the source run's, the robots and the learner draw from
     /// new random streams: replicates of one state.
     #[arg(long, conflicts_with_all = ["resume", "init_from"])]
@@ -142,7 +143,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
         };
         (root, cfg)
     } else {
-        let cfg = config_file::load_train_config(a.config.as_deref(), &a.sets)?;
+        // A fork without --config goes on under its source run's config (and the --sets).
+        let cfg = match (&a.config, &a.continue_from) {
+            (None, Some(src)) => config_file::load_saved_run(&run_dir_of_checkpoint(src).context("--continue-from")?.join("config.toml"), &a.sets)?,
+            (c, _) => config_file::load_train_config(c.as_deref(), &a.sets)?,
+        };
         let name = a.run_name.clone().unwrap_or_else(|| {
             std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs().to_string()).unwrap_or_else(|_| "run".into())
         });

@@ -568,10 +568,12 @@ fn a_state_phase_goes_on_with_the_robots_and_optimizer_of_the_phase_before() {
 
 /// `--continue-from` with the source run's seeds continues its random streams (two forks are
 /// the same run); with other seeds it forks a replicate: new streams, as repeatable as any run.
+/// Without `--config` a fork takes its source run's config: the forks below do not repeat the
+/// source's reward scale, which the snapshot would refuse to see changed.
 #[test]
 fn a_fork_with_another_seed_is_a_repeatable_replicate() {
     let runs = runs_dir("fork-seed");
-    let (code, _, err) = train(&tiny(&runs, 2), &["--run-name", "r"]);
+    let (code, _, err) = train(&[tiny(&runs, 2), vec!["env.rewards.scales.alive=0.3".into()]].concat(), &["--run-name", "r"]);
     assert_eq!(code, 0, "{err}");
     let ckpt = runs.join("r/checkpoints/model_2.safetensors");
     let ckpt = ckpt.to_str().unwrap();
