@@ -123,11 +123,13 @@ macro_rules! dispatched {
     ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),*) = $imp:ident, $avx2:ident, $avx512:ident;) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
         unsafe fn $avx2($($arg: $ty),*) {
             $imp($($arg),*)
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f")]
+        #[allow(clippy::too_many_arguments)]
         unsafe fn $avx512($($arg: $ty),*) {
             $imp($($arg),*)
         }

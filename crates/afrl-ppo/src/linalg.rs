@@ -44,6 +44,22 @@ pub fn add_at_b(dst: &mut [f32], a: &[f32], b: &[f32], rows: usize, m: usize, n:
     give(t);
 }
 
+/// `[a | b]`: rows of `a` (`a_w` wide) and `b` (`b_w` wide) side by side, `a_w + b_w` wide, in a
+/// pooled buffer (`give` it back).
+pub fn concat_columns(a: &[f32], a_w: usize, b: &[f32], b_w: usize) -> Vec<f32> {
+    use rayon::prelude::*;
+    let rows = a.len() / a_w;
+    assert_eq!(b.len(), rows * b_w, "concat_columns: {} rows of {a_w} against {} floats of {b_w}-wide rows", rows, b.len());
+    let w = a_w + b_w;
+    let mut out = take(rows * w);
+    out.par_chunks_mut(w * 256).zip(a.par_chunks(a_w * 256).zip(b.par_chunks(b_w * 256))).for_each(|(d, (a, b))| {
+        for ((d, a), b) in d.chunks_exact_mut(w).zip(a.chunks_exact(a_w)).zip(b.chunks_exact(b_w)) {
+            d[..a_w].copy_from_slice(a);
+            d[a_w..].copy_from_slice(b);
+        }
+    });
+    out
+}
 
 use std::sync::Mutex;
 
@@ -113,8 +129,8 @@ pub fn join_halves<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnc
 mod tests {
     use super::*;
 
-    /// The LSTM's weight gradients as one product over `[x | h]` (what `lstm::backward` does)
-    /// equal the two separate products.
+    /// The LSTM's weight gradients as one product over `concat_columns(x, h)` (what
+    /// `lstm::backward` does) equal the two separate products.
     #[test]
     fn merged_weight_gradients_equal_separate_products() {
         let r = |n: usize, k: usize| (0..n).map(|i| ((i * 7919 + k) % 1000) as f32 * 1e-3 - 0.5).collect::<Vec<f32>>();
@@ -124,11 +140,7 @@ mod tests {
         add_at_b(&mut gih, &dg, &x, rows, g4, inp);
         add_at_b(&mut ghh, &dg, &h, rows, g4, hd);
         let w = inp + hd;
-        let mut xh = vec![0.0f32; rows * w];
-        for ((d, a), b) in xh.chunks_exact_mut(w).zip(x.chunks_exact(inp)).zip(h.chunks_exact(hd)) {
-            d[..inp].copy_from_slice(a);
-            d[inp..].copy_from_slice(b);
-        }
+        let xh = concat_columns(&x, inp, &h, hd);
         let mut merged = vec![0.0f32; g4 * w];
         add_at_b(&mut merged, &dg, &xh, rows, g4, w);
         for rr in 0..g4 {

@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use crate::kernels::{cell_backward, cell_forward};
-use crate::linalg::{give, matmul, take, take_zeroed};
+use crate::linalg::{add_at_b, concat_columns, give, matmul, take, take_zeroed};
 use crate::params::{LstmSpec, ModelSpec};
 
 /// Rows per parallel task of the element-wise cell loops.
@@ -151,31 +151,21 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     }
     let rows = t_len * n;
     let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
-    // Both weight gradients from one product, dgᵀ·[x | h], computed as ([x | h]ᵀ·dg)ᵀ like
-    // `add_at_b`: its (input + hidden)-wide operand fills gemm's 64-row blocks better than a
-    // 47- and a 64-wide one do apart (`benchmarks.md`, session 16), which pays for the copy.
+    // Both weight gradients from one product, dgᵀ·[x | h]: its (input + hidden)-wide operand
+    // fills gemm's 64-row blocks better than a 47- and a 64-wide one do apart, and dg is
+    // streamed once instead of twice (`benchmarks.md`, session 16), which pays for the copy.
     let (inp, w) = (l.input, l.input + hd);
     assert_eq!(x.len(), rows * inp, "lstm backward: x holds {} floats for {rows} rows of {inp}", x.len());
-    let mut xh = take(rows * w);
-    xh.par_chunks_mut(w * 256).zip(x.par_chunks(inp * 256).zip(tape.h[..rows * hd].par_chunks(hd * 256))).for_each(|(d, (a, b))| {
-        for ((d, a), b) in d.chunks_exact_mut(w).zip(a.chunks_exact(inp)).zip(b.chunks_exact(hd)) {
-            d[..inp].copy_from_slice(a);
-            d[inp..].copy_from_slice(b);
-        }
-    });
-    let mut t = take(w * g4);
-    matmul(&mut t, &xh, &dg, w, rows, g4, true, false, false);
-    for (idx, cols) in [(l.w_ih, 0..inp), (l.w_hh, inp..w)] {
-        let dst = &mut grads[off(idx)];
-        let width = cols.len();
-        for r in 0..g4 {
-            for (j, c) in cols.clone().enumerate() {
-                dst[r * width + j] += t[c * g4 + r];
-            }
-        }
+    let xh = concat_columns(x, inp, &tape.h[..rows * hd], hd);
+    let mut gw = take_zeroed(g4 * w);
+    add_at_b(&mut gw, &dg, &xh, rows, g4, w);
+    let (gih, ghh) = (off(l.w_ih), off(l.w_hh));
+    for (r, row) in gw.chunks_exact(w).enumerate() {
+        grads[gih.start + r * inp..gih.start + (r + 1) * inp].iter_mut().zip(&row[..inp]).for_each(|(g, d)| *g += d);
+        grads[ghh.start + r * hd..ghh.start + (r + 1) * hd].iter_mut().zip(&row[inp..]).for_each(|(g, d)| *g += d);
     }
     give(xh);
-    give(t);
+    give(gw);
     let mut db = vec![0.0f32; g4];
     for s in partial.chunks_exact(g4) {
         db.iter_mut().zip(s).for_each(|(a, b)| *a += b);
