@@ -39,7 +39,8 @@ impl Default for ConfigFile {
     }
 }
 
-/// Fills in the task defaults that differ from the learner's where the document leaves them out.
+/// Fills in the task defaults that differ from the learner's and the env's where the document
+/// leaves them out (after the `--set`s, so that `--set env.terrain.spec=...` decides the buckets).
 /// Serde alone cannot: a `[ppo]` table that is present takes its missing keys from
 /// `PpoConfig::default()`, not from `ConfigFile::default()`.
 fn apply_task_defaults(doc: &mut toml::Table) {
@@ -49,6 +50,17 @@ fn apply_task_defaults(doc: &mut toml::Table) {
         if !t.contains_key("symmetry") {
             let name = toml::Value::try_from(TASK_SYMMETRY).expect("a symmetry serializes as a string");
             t.insert("symmetry".into(), name);
+        }
+    }
+    // Buckets on the plane only; the spec as the sets left it (the env's default is the plane).
+    // A spec that does not parse is left for the schema check to report.
+    let spec = doc.get("env").and_then(|e| e.get("terrain")).and_then(|t| t.get("spec")).map_or(Some("plane"), |v| v.as_str());
+    if spec.and_then(|s| s.parse::<afrl_terrain::TerrainSpec>().ok()) == Some(afrl_terrain::TerrainSpec::Plane) {
+        let env = doc.entry("env").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let Some(dr) = env.as_table_mut().map(|e| e.entry("domain_rand").or_insert_with(|| toml::Value::Table(toml::Table::new()))) {
+            if let Some(dr) = dr.as_table_mut() {
+                dr.entry("buckets").or_insert(toml::Value::Integer(TASK_PLANE_BUCKETS as i64));
+            }
         }
     }
 }
@@ -228,14 +240,8 @@ fn load_impl(path: Option<&Path>, sets: &[String], task_defaults: bool) -> Resul
             doc.entry(t).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         }
     }
-    let buckets_named = !task_defaults || doc.get("env").and_then(|e| e.get("domain_rand")).and_then(|d| d.get("buckets")).is_some();
     let where_ = || path.map_or("in the built-in config".to_string(), |p| format!("in config file {}", p.display()));
-    let mut cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
-    // After the sets, so that `--set env.terrain.spec=...` decides it too.
-    if !buckets_named {
-        let plane = matches!(cfg.env.terrain.parsed_spec(), Ok(afrl_terrain::TerrainSpec::Plane));
-        cfg.env.domain_rand.buckets = if plane { TASK_PLANE_BUCKETS } else { 0 };
-    }
+    let cfg: ConfigFile = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("{}", e.to_string().trim_end())).with_context(where_)?;
     cfg.validate().with_context(where_)?;
     Ok(cfg)
 }
