@@ -674,6 +674,83 @@ mod snapshot_config_tests {
     }
 }
 
+#[cfg(test)]
+mod slab_parking_tests {
+    use super::*;
+    use crate::ground::StairsGeometry;
+
+    fn grid_on_slabs() -> EnvConfig {
+        let mut c = EnvConfig::default();
+        c.noise.enabled = false;
+        c.terrain.spec = "grid".into();
+        c.terrain.stairs = StairsGeometry::Boxes;
+        c.terrain.tight_window = true;
+        c.terrain.curriculum = crate::config::CurriculumMode::None;
+        c.threads = 1;
+        c
+    }
+
+    /// Makes every slab box of every robot collide again, as all did before parked boxes were
+    /// taken out of the broad phase.
+    fn all_slabs_collide(env: &mut VecEnv) {
+        for r in env.robots.iter_mut() {
+            let slots = env.task.layout.slab_slots.as_ref().unwrap();
+            let m = unsafe { r.data.model_mut() };
+            for (&g, &b) in slots.geom.iter().zip(&slots.body) {
+                m.geom_contype_mut()[g] = 1;
+                m.geom_conaffinity_mut()[g] = 2;
+                m.body_contype_mut()[b] = 1;
+                m.body_conaffinity_mut()[b] = 2;
+            }
+        }
+    }
+
+    /// Robots on the grid's stairs, resets and slab moves included, step bit for bit as they
+    /// did when the parked boxes stayed in the broad phase; and parked boxes are out of it.
+    #[test]
+    fn parked_slabs_leave_the_broad_phase_and_change_no_number() {
+        let (mut parked, mut colliding) = (VecEnv::new(grid_on_slabs(), 8, 5).unwrap(), VecEnv::new(grid_on_slabs(), 8, 5).unwrap());
+        let slots = parked.task.layout.slab_slots.clone().expect("the grid's stairs are slabs");
+        let (mut slab_contacts, mut resets, mut slab_moves) = (0, 0, 0);
+        let actions: Vec<f32> = (0..8 * crate::NUM_ACTIONS).map(|k| 0.3 * ((k * 7) % 11) as f32 / 11.0 - 0.15).collect();
+        for step in 0..150 {
+            if step % 40 == 20 {
+                // Carry each robot 1.3 m across its tile, so that its slabs are placed anew.
+                for r in 0..8 {
+                    let p = parked.base_state(r).pos;
+                    let (x, y) = (p[0] + 1.3, p[1] - 0.4);
+                    let z = parked.ground().height(x, y) + 0.9;
+                    parked.set_base_position(r, [x, y, z]);
+                    colliding.set_base_position(r, [x, y, z]);
+                }
+            }
+            all_slabs_collide(&mut colliding);
+            let before: Vec<_> = parked.robots.iter().map(|r| r.state.slabs).collect();
+            parked.step(&actions).unwrap();
+            slab_moves += parked.robots.iter().zip(&before).filter(|(r, &w)| r.state.slabs != w).count();
+            colliding.step(&actions).unwrap();
+            resets += parked.dones().iter().filter(|&&d| d).count();
+            for (a, b) in parked.robots.iter().zip(&colliding.robots) {
+                let (va, vb) = (mj::view(&a.data), mj::view(&b.data));
+                assert_eq!(va.qpos(), vb.qpos(), "step {step}");
+                assert_eq!(va.qvel(), vb.qvel(), "step {step}");
+                slab_contacts += va.contacts().iter().filter(|c| slots.geom.contains(&(c.geom2 as usize)) || slots.geom.contains(&(c.geom1 as usize))).count();
+            }
+        }
+        assert!(slab_contacts > 500 && resets > 0 && slab_moves > 0, "{slab_contacts} contacts with slabs, {resets} resets, {slab_moves} slab moves");
+        let mut out_of_broad_phase = 0;
+        for r in &parked.robots {
+            let m = r.data.model();
+            for (&g, &b) in slots.geom.iter().zip(&slots.body) {
+                let placed = m.geom_size()[g][0] > 0.011;
+                assert_eq!((m.geom_contype()[g], m.geom_conaffinity()[g], m.body_contype()[b]), if placed { (1, 2, 1) } else { (0, 0, 0) });
+                out_of_broad_phase += !placed as usize;
+            }
+        }
+        assert!(out_of_broad_phase > 8, "{out_of_broad_phase} parked boxes");
+    }
+}
+
 /// The models that robots share, one per distinct randomization (`EnvConfig::share_models`).
 struct SharedModels {
     enabled: bool,

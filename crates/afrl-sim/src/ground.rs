@@ -222,19 +222,28 @@ impl Ground {
 
     /// Places the slabs within `SLAB_REACH` of the grid sample `w` on a robot's box geoms, and
     /// parks the rest. A box's size, bounding sphere and bounding boxes are written with its
-    /// pose: MuJoCo's broad and mid phase read them from the model.
+    /// pose: MuJoCo's broad and mid phase read them from the model. A parked box also stops
+    /// colliding (contype and conaffinity 0 on the geom and its body), which takes its body out
+    /// of MuJoCo's broad phase: on the grid a robot carries 42 boxes and uses about half, and
+    /// sorting and pairing the parked ones cost more than all the placed slabs' contacts. A
+    /// parked box is far below the ground and touches nothing, so no contact changes.
     pub fn write_slabs(&self, data: &mut mj::Data, slots: &SlabSlots, w: Window) {
         let (Some(solid), Some(centre)) = (&self.slabs, self.window_centre(w)) else { return };
         let near: Vec<_> = solid.near(centre[0], centre[1], SLAB_REACH).collect();
         assert!(near.len() <= slots.body.len(), "{} slabs within reach of ({:.2}, {:.2}), {} boxes: Ground::new counts too few", near.len(), centre[0], centre[1], slots.body.len());
         for k in 0..slots.body.len() {
-            let (pos, half) = match near.get(k) {
-                Some(b) => (b.centre, b.half),
-                None => (self.parked(k, centre), [0.01; 3]),
+            let (pos, half, placed) = match near.get(k) {
+                Some(b) => (b.centre, b.half, true),
+                None => (self.parked(k, centre), [0.01; 3], false),
             };
             let g = slots.geom[k];
             let aabb = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
             let model: &mut MjModel = unsafe { data.model_mut() };
+            let (ct, ca) = if placed { (1, 2) } else { (0, 0) };
+            model.geom_contype_mut()[g] = ct;
+            model.geom_conaffinity_mut()[g] = ca;
+            model.body_contype_mut()[slots.body[k]] = ct;
+            model.body_conaffinity_mut()[slots.body[k]] = ca;
             model.geom_size_mut()[g] = half;
             model.geom_aabb_mut()[g] = aabb;
             model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();

@@ -229,7 +229,7 @@ pub struct RobotState {
     /// The grid sample whose surrounding slabs the robot's box geoms carry (boxes stairs only;
     /// absent in snapshots written before they existed).
     #[serde(default)]
-    slabs: Window,
+    pub(crate) slabs: Window,
     /// This robot's own reward scales (e.g. the terrain controller's, from the tile it is on);
     /// None: the task's scales. (Absent in snapshots written before they existed.)
     #[serde(default)]
