@@ -43,8 +43,11 @@ import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])][1:]
 c = sum(r["Perf/collection_time"] for r in rows) / len(rows)
 u = sum(r["Perf/learning_time"] for r in rows) / len(rows)
+# Binaries before session 17 do not log the physics time.
+phys = [r["Perf/physics_time"] for r in rows if "Perf/physics_time" in r]
 print(json.dumps({"impl": "afrl", "variant": sys.argv[2], "robots": int(sys.argv[3]), "iterations": len(rows) + 1,
                   "collection_seconds_mean": c, "update_seconds_mean": u, "iteration_seconds_mean": c + u,
+                  "env_physics_seconds_mean": sum(phys) / len(phys) if phys else None,
                   "mean_episode_length_last": rows[-1].get("Train/mean_episode_length")}))
 PY
 }
@@ -68,7 +71,16 @@ import json, sys
 rows = [json.loads(l) for l in sys.stdin if l.strip()]
 by = lambda impl, v: [r for r in rows if (r["impl"] == "afrl") == (impl == "afrl") and r["variant"] == v]
 for a, p in (("default", "own"), ("plain-own", "own"), ("plain", "buckets16")):
-    for k in ("collection_seconds_mean", "update_seconds_mean", "iteration_seconds_mean"):
-        q = [x[k] / y[k] for x, y in zip(by("afrl", a), by("python", p))]
+    for k in ("collection_seconds_mean", "update_seconds_mean", "iteration_seconds_mean", "env_physics_seconds_mean", "rest"):
+        pairs = list(zip(by("afrl", a), by("python", p)))
+        # "rest": the iteration without the physics (policy, env code, update), when both log it.
+        val = lambda r: r["iteration_seconds_mean"] - r["env_physics_seconds_mean"] if k == "rest" else r[k]
+        if any(r.get("env_physics_seconds_mean") is None for pr in pairs for r in pr) and k in ("env_physics_seconds_mean", "rest"):
+            continue
+        q = [val(x) / val(y) for x, y in pairs]
         print(f"afrl {a} / python {p}, {k}: " + " ".join(f"{v:.3f}" for v in q) + f"  mean {sum(q) / len(q):.3f}")
+# The goal (afrl default <= 0.5 x python own) against the Python stack physics alone.
+for y in by("python", "own"):
+    ph, it = y["env_physics_seconds_mean"], y["iteration_seconds_mean"]
+    print(f"python own: physics {ph:.3f} s = {ph / it:.3f} x its iteration; 0.5 x its iteration = {0.5 * it:.3f} s")
 '

@@ -273,11 +273,13 @@ pub fn run(a: TrainArgs) -> Result<()> {
         }
         let comm_before = comm.seconds();
         let s = learner.iterate_with(&mut task, comm)?;
+        let physics_seconds = task.env.take_physics_seconds();
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();
         let interrupted = comm.any(stop.load(Ordering::SeqCst));
         if let Some(log) = log.as_mut() {
             let mut row = scalars(&s, transitions_total, wall);
+            row.push(("Perf/physics_time".into(), physics_seconds));
             if k > 1 {
                 row.push(("Perf/processes".into(), k as f64));
                 row.push(("Perf/collective_time".into(), comm.seconds() - comm_before));

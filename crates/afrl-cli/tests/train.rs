@@ -73,6 +73,12 @@ fn a_run_writes_its_directory_and_the_same_seed_repeats_it() {
     assert_eq!(na.len(), 4);
     assert_eq!(na, nb, "same seed and threads, same numbers");
     assert!(na[0].contains_key("Loss/value_function") && na[3].contains_key("Episode/rew_tracking_lin_vel"));
+    // The physics is part of the collection, and every iteration takes its own.
+    for l in std::fs::read_to_string(a.join("scalars.jsonl")).unwrap().lines() {
+        let m: serde_json::Value = serde_json::from_str(l).unwrap();
+        let (physics, collection) = (m["Perf/physics_time"].as_f64().unwrap(), m["Perf/collection_time"].as_f64().unwrap());
+        assert!(physics > 0.0 && physics < collection, "physics {physics} s of a {collection} s collection");
+    }
     // The resolved config is a config file again.
     let cfg = std::fs::read_to_string(a.join("config.toml")).unwrap();
     assert!(cfg.contains("num_robots = 8"), "{cfg}");

@@ -424,6 +424,16 @@ impl VecEnv {
         Ok(())
     }
 
+    /// Time spent stepping MuJoCo (the PD law and `mj_step` over each action's `decimation`
+    /// physics steps) since the last call, summed over the robots and divided by the env's
+    /// threads: the share of a rollout's wall time the physics takes when the threads are evenly
+    /// loaded. Everything else a step does (observations, rewards, resets, terrain windows) is
+    /// left out, and so is the policy.
+    pub fn take_physics_seconds(&mut self) -> f64 {
+        let total: f64 = self.robots.iter_mut().map(|r| std::mem::take(&mut r.physics_seconds)).sum();
+        total / self.num_threads() as f64
+    }
+
     /// Actor observations, `num_obs()` per robot.
     pub fn obs(&self) -> &[f32] {
         &self.obs

@@ -287,6 +287,9 @@ pub struct Robot {
     pub outcome: StepOutcome,
     pub finished: Option<EpisodeRecord>,
     body_force: Vec<[f64; 3]>,
+    /// Seconds this robot has spent in its physics steps (the PD law and `mj_step`, `decimation`
+    /// times per policy step) since the env last took them (`VecEnv::take_physics_seconds`).
+    pub(crate) physics_seconds: f64,
 }
 
 impl Robot {
@@ -334,6 +337,7 @@ impl Robot {
             outcome: StepOutcome::default(),
             finished: None,
             body_force: vec![[0.0; 3]; layout.nbody],
+            physics_seconds: 0.0,
         };
         r.reset(ctx);
         r
@@ -520,6 +524,7 @@ impl Robot {
         let scale = cfg.control.action_scale;
         let target: [f64; NUM_DOF] = std::array::from_fn(|i| DEFAULT_POSE[i] + scale * self.state.actions[i] as f64);
         let (kp, kd) = (&cfg.control.kp, &cfg.control.kd);
+        let t0 = std::time::Instant::now();
         for _ in 0..cfg.sim.decimation {
             let v = mj::view(&self.data);
             let (qp, qv) = (v.qpos(), v.qvel());
@@ -529,6 +534,7 @@ impl Robot {
             mj::view_mut(&mut self.data).ctrl().copy_from_slice(&self.state.torques);
             mj::step(&mut self.data);
         }
+        self.physics_seconds += t0.elapsed().as_secs_f64();
     }
 
     fn state_is_bad(&self) -> bool {

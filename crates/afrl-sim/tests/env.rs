@@ -497,3 +497,20 @@ fn shared_models_change_no_number_and_snapshots_cross_between_the_two() {
     }
     assert_eq!(back.num_shared_models(), 3, "the other seed's unused models are dropped");
 }
+
+/// The physics time is the robots' MuJoCo stepping per thread: positive after steps, within the
+/// wall time of those steps, and taken once.
+#[test]
+fn physics_seconds_are_part_of_the_steps_and_taken_once() {
+    let mut c = quiet();
+    c.threads = 2;
+    let mut env = VecEnv::new(c, 6, 0).unwrap();
+    let t0 = std::time::Instant::now();
+    for _ in 0..20 {
+        env.step(&zeros(&env)).unwrap();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let physics = env.take_physics_seconds();
+    assert!(physics > 0.0 && physics <= wall, "physics {physics} s in {wall} s of steps");
+    assert_eq!(env.take_physics_seconds(), 0.0);
+}
