@@ -97,6 +97,11 @@ fn a_walk_across_window_moves_equals_the_walk_on_a_window_that_never_moves() {
 /// The walk on `moving` (whose window moves at least twice) follows the walk on `fixed` (whose
 /// window never moves) to 1e-5 m until just after the second move, and ends within 2 cm.
 fn walks_alike(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize, what: &str) {
+    walks_alike_within(moving, fixed, cmd, steps, what, 1e-5, 0.02);
+}
+
+/// As `walks_alike`, to `early` m until just after the second move and `end` m at the end.
+fn walks_alike_within(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize, what: &str, early_bound: f64, end_bound: f64) {
     let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
     let (b, eb, fixed_moves) = walk_with_windows(fixed, 1, cmd, steps);
     assert_eq!(ea[0], None, "{what} {cmd:?}: the walker fell or left the terrain at step {:?}", ea[0]);
@@ -107,8 +112,8 @@ fn walks_alike(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize,
     let early = worst_gap(&a[0][..until], &b[0][..until]);
     let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
     eprintln!("{what} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
-    assert!(early < 1e-5, "{what} {cmd:?}: paths differ by {early:e} m before step {until}");
-    assert!(end < 0.02, "{what} {cmd:?}: paths end {end:e} m apart");
+    assert!(early < early_bound, "{what} {cmd:?}: paths differ by {early:e} m before step {until}");
+    assert!(end < end_bound, "{what} {cmd:?}: paths end {end:e} m apart");
 }
 
 #[test]
@@ -147,7 +152,9 @@ fn on_the_grids_easiest_row_the_walker_stands_and_walks_as_on_single_tiles() {
 
 /// A window sized to the heights inside it (`terrain.tight_window`) is as invisible: each move
 /// rescales the heightfield to the new window's range, and the walk still follows the walk on a
-/// window that never moves, to the same bounds as above.
+/// window that never moves, to the same bounds as above. (An 8 m window spans these single
+/// tiles' whole range; `a_tight_small_window_carries_the_terrain_after_every_move` checks a
+/// window that spans less.)
 #[test]
 fn a_tight_window_moves_as_invisibly() {
     let steps = 300;
@@ -161,5 +168,75 @@ fn a_tight_window_moves_as_invisibly() {
         fixed.terrain.window_size = 60.0;
         fixed.terrain.tight_window = false;
         walks_alike(moving, fixed, cmd, steps, &format!("tight {spec}"));
+    }
+}
+
+/// The smallest window (3 m, moving once the base is 0.5 m from its centre) is as invisible as
+/// an 8 m one, although it moves every 50-70 steps here.
+#[test]
+fn the_smallest_window_moves_as_invisibly() {
+    let steps = 300;
+    for (spec, cmd) in [("flat", [0.45, 0.45, 0.0]), ("random:0.02", [0.45, -0.4, 0.0]), ("slope:0.1", [0.6, 0.0, 0.0])] {
+        let mut moving = nominal(spec);
+        moving.terrain.generator.border = 8.0;
+        moving.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
+        moving.episode_length_s = 30.0;
+        let mut fixed = moving.clone();
+        fixed.terrain.window_size = 60.0;
+        walks_alike(moving, fixed, cmd, steps, &format!("3 m window {spec}"));
+    }
+    let mut small = nominal("flat");
+    small.terrain.window_size = 2.9;
+    let err = small.validate().unwrap_err().to_string();
+    assert!(err.contains("terrain.window_size") && err.contains("at least 3 m"), "{err}");
+}
+
+/// A tight window smaller than the terrain's tile spans fewer heights than a full-range one, so
+/// it stores every sample differently (normalized to its own range): MuJoCo's MPR then finds
+/// contacts that differ within its tolerance (the base 1e-7 m apart after the first contact
+/// step), and a walk amplifies that like any round-off. So instead of following the fixed
+/// window's walk, the 3 m tight window must carry the terrain itself: after every one of its
+/// moves, rays around the robot hit the same heights as on a 60 m full-range window, to 1e-6 m.
+/// (An 8 m window on these single tiles spans the whole range, so it stores the samples as the
+/// full-range window does, and `a_tight_window_moves_as_invisibly` follows the fixed walk.)
+#[test]
+fn a_tight_small_window_carries_the_terrain_after_every_move() {
+    for (spec, cmd) in [("random:0.02", [0.45, -0.4, 0.0]), ("slope:0.1", [0.6, 0.0, 0.0])] {
+        let mut tight = nominal(spec);
+        tight.terrain.generator.border = 8.0;
+        tight.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
+        tight.terrain.tight_window = true;
+        tight.episode_length_s = 30.0;
+        let mut loose = tight.clone();
+        loose.terrain.window_size = 60.0;
+        loose.terrain.tight_window = false;
+        let reference = VecEnv::new(loose.clone(), 1, 0).unwrap();
+        let mut env = VecEnv::new(tight, 1, 0).unwrap();
+        env.set_fixed_command(Some(cmd));
+        let mut policy = afrl_policy::BatchPolicy::new(walker(), 1);
+        let mut actions = vec![0.0f32; afrl_sim::NUM_ACTIONS];
+        let (mut centre, mut moves, mut rays, mut worst) = (env.window_centre(0), 0, 0, 0.0f64);
+        for _ in 0..300 {
+            policy.act(env.obs(), &mut actions).unwrap();
+            env.step(&actions).unwrap();
+            assert!(!env.dones()[0], "{spec}: the walker fell on the tight window");
+            if env.window_centre(0) == centre {
+                continue;
+            }
+            centre = env.window_centre(0);
+            moves += 1;
+            let p = env.base_state(0).pos;
+            // Off the sample lines (a ray along a cell edge may slip between its triangles).
+            for a in 0..11 {
+                for b in 0..11 {
+                    let (x, y) = (p[0] - 1.2 + a as f64 * 0.2377 + 0.0131, p[1] - 1.2 + b as f64 * 0.2411 + 0.0173);
+                    worst = worst.max((env.raycast_ground(0, x, y) - reference.raycast_ground(0, x, y)).abs());
+                    rays += 1;
+                }
+            }
+        }
+        eprintln!("{spec}: {moves} moves, {rays} rays, worst {worst:e} m");
+        assert!(moves >= 3, "{spec}: the window moved {moves} times");
+        assert!(worst < 1e-6, "{spec}: rays on the tight window differ by {worst:e} m");
     }
 }
