@@ -81,6 +81,7 @@ for a, p in (("default", "own"), ("plain-own", "own"), ("plain", "buckets16")):
         print(f"afrl {a} / python {p}, {k}: " + " ".join(f"{v:.3f}" for v in q) + f"  mean {sum(q) / len(q):.3f}")
 # The goal (afrl default <= 0.5 x python own) against the Python stack physics alone.
 for y in by("python", "own"):
-    ph, it = y["env_physics_seconds_mean"], y["iteration_seconds_mean"]
-    print(f"python own: physics {ph:.3f} s = {ph / it:.3f} x its iteration; 0.5 x its iteration = {0.5 * it:.3f} s")
+    ph, it = y.get("env_physics_seconds_mean"), y["iteration_seconds_mean"]
+    if ph is not None:
+        print(f"python own: physics {ph:.3f} s = {ph / it:.3f} x its iteration; 0.5 x its iteration = {0.5 * it:.3f} s")
 '

@@ -541,7 +541,7 @@ impl EnvConfig {
         ts.generator.validate().map_err(|e| e.within("terrain.generator"))?;
         positive("terrain.window_size", ts.window_size)?;
         if ts.window_size < MIN_WINDOW_SIZE {
-            return Err(bad("terrain.window_size", ts.window_size, "must be at least 3 m (the feet must stay inside the window between its moves)"));
+            return Err(bad("terrain.window_size", ts.window_size, &format!("must be at least {MIN_WINDOW_SIZE} m (the feet must stay inside the window between its moves)")));
         }
         non_negative("terrain.spawn_xy_noise", ts.spawn_xy_noise)?;
         let hs = &self.height_scan;

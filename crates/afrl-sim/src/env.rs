@@ -748,16 +748,17 @@ mod slab_parking_tests {
             }
         }
         assert!(slab_contacts > 500 && resets > 0 && slab_moves > 0, "{slab_contacts} contacts with slabs, {resets} resets, {slab_moves} slab moves");
-        let mut out_of_broad_phase = 0;
-        for r in &parked.robots {
+        for (i, r) in parked.robots.iter().enumerate() {
             let m = r.data.model();
+            let mut out_of_broad_phase = 0;
             for (&g, &b) in slots.geom.iter().zip(&slots.body) {
                 let placed = m.geom_size()[g][0] > 0.011;
-                assert_eq!((m.geom_contype()[g], m.geom_conaffinity()[g], m.body_contype()[b]), if placed { (1, 2, 1) } else { (0, 0, 0) });
+                let want = if placed { (1, 2, 1, 2) } else { (0, 0, 0, 0) };
+                assert_eq!((m.geom_contype()[g], m.geom_conaffinity()[g], m.body_contype()[b], m.body_conaffinity()[b]), want);
                 out_of_broad_phase += !placed as usize;
             }
+            assert!(out_of_broad_phase > 0, "robot {i}: all {} boxes carry slabs, none is parked", slots.geom.len());
         }
-        assert!(out_of_broad_phase > 8, "{out_of_broad_phase} parked boxes");
     }
 }
 

@@ -227,8 +227,9 @@ impl Ground {
     /// parks the rest. A box's size, bounding sphere and bounding boxes are written with its
     /// pose: MuJoCo's broad and mid phase read them from the model. A parked box also stops
     /// colliding (contype and conaffinity 0 on the geom and its body), which takes its body out
-    /// of MuJoCo's broad phase: on the grid a robot carries 42 boxes and uses about half, and
-    /// the sweep over the parked ones took 3.9 % of a profile's samples (1.0 % without them). A
+    /// of MuJoCo's broad phase: on the grid a robot carries 42 boxes and uses at most 26 (8 on
+    /// stairs down, none off the stairs), and the broad phase's sweep took 3.9 % of a profile's
+    /// samples with the parked ones in it and 1.0 % without them. A
     /// parked box is far below the ground and touches nothing, so no contact changes.
     pub fn write_slabs(&self, data: &mut mj::Data, slots: &SlabSlots, w: Window) {
         let (Some(solid), Some(centre)) = (&self.slabs, self.window_centre(w)) else { return };

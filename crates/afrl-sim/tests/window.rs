@@ -97,11 +97,6 @@ fn a_walk_across_window_moves_equals_the_walk_on_a_window_that_never_moves() {
 /// The walk on `moving` (whose window moves at least twice) follows the walk on `fixed` (whose
 /// window never moves) to 1e-5 m until just after the second move, and ends within 2 cm.
 fn walks_alike(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize, what: &str) {
-    walks_alike_within(moving, fixed, cmd, steps, what, 1e-5, 0.02);
-}
-
-/// As `walks_alike`, to `early` m until just after the second move and `end` m at the end.
-fn walks_alike_within(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps: usize, what: &str, early_bound: f64, end_bound: f64) {
     let (a, ea, moves) = walk_with_windows(moving, 1, cmd, steps);
     let (b, eb, fixed_moves) = walk_with_windows(fixed, 1, cmd, steps);
     assert_eq!(ea[0], None, "{what} {cmd:?}: the walker fell or left the terrain at step {:?}", ea[0]);
@@ -112,8 +107,8 @@ fn walks_alike_within(moving: EnvConfig, fixed: EnvConfig, cmd: [f64; 3], steps:
     let early = worst_gap(&a[0][..until], &b[0][..until]);
     let end = worst_gap(&a[0][steps - 1..], &b[0][steps - 1..]);
     eprintln!("{what} {cmd:?}: moves at {moves:?}, gap {early:e} m until step {until}, {end:e} m at the end");
-    assert!(early < early_bound, "{what} {cmd:?}: paths differ by {early:e} m before step {until}");
-    assert!(end < end_bound, "{what} {cmd:?}: paths end {end:e} m apart");
+    assert!(early < 1e-5, "{what} {cmd:?}: paths differ by {early:e} m before step {until}");
+    assert!(end < 0.02, "{what} {cmd:?}: paths end {end:e} m apart");
 }
 
 #[test]
@@ -195,8 +190,9 @@ fn the_smallest_window_moves_as_invisibly() {
 /// it stores every sample differently (normalized to its own range): MuJoCo's MPR then finds
 /// contacts that differ within its tolerance (the base 1e-7 m apart after the first contact
 /// step), and a walk amplifies that like any round-off. So instead of following the fixed
-/// window's walk, the 3 m tight window must carry the terrain itself: after every one of its
-/// moves, rays around the robot hit the same heights as on a 60 m full-range window, to 1e-6 m.
+/// window's walk, the 3 m tight window must carry the terrain itself: every 10 steps, and at
+/// every move, rays around the robot hit the same heights as on a 60 m full-range window, to
+/// 1e-6 m.
 /// (An 8 m window on these single tiles spans the whole range, so it stores the samples as the
 /// full-range window does, and `a_tight_window_moves_as_invisibly` follows the fixed walk.)
 #[test]
@@ -216,20 +212,22 @@ fn a_tight_small_window_carries_the_terrain_after_every_move() {
         let mut policy = afrl_policy::BatchPolicy::new(walker(), 1);
         let mut actions = vec![0.0f32; afrl_sim::NUM_ACTIONS];
         let (mut centre, mut moves, mut rays, mut worst) = (env.window_centre(0), 0, 0, 0.0f64);
-        for _ in 0..300 {
+        for k in 0..300 {
             policy.act(env.obs(), &mut actions).unwrap();
             env.step(&actions).unwrap();
             assert!(!env.dones()[0], "{spec}: the walker fell on the tight window");
-            if env.window_centre(0) == centre {
+            let moved = env.window_centre(0) != centre;
+            if !moved && k % 10 != 0 {
                 continue;
             }
             centre = env.window_centre(0);
-            moves += 1;
-            let p = env.base_state(0).pos;
-            // Off the sample lines (a ray along a cell edge may slip between its triangles).
+            moves += moved as usize;
+            // Over the window, 0.2 m inside its edges, off the sample lines (a ray along a cell
+            // edge may slip between its triangles).
+            let c = centre.unwrap();
             for a in 0..11 {
                 for b in 0..11 {
-                    let (x, y) = (p[0] - 1.2 + a as f64 * 0.2377 + 0.0131, p[1] - 1.2 + b as f64 * 0.2411 + 0.0173);
+                    let (x, y) = (c[0] - 1.3 + a as f64 * 0.2377 + 0.0131, c[1] - 1.3 + b as f64 * 0.2411 + 0.0173);
                     worst = worst.max((env.raycast_ground(0, x, y) - reference.raycast_ground(0, x, y)).abs());
                     rays += 1;
                 }
@@ -239,4 +237,40 @@ fn a_tight_small_window_carries_the_terrain_after_every_move() {
         assert!(moves >= 3, "{spec}: the window moved {moves} times");
         assert!(worst < 1e-6, "{spec}: rays on the tight window differ by {worst:e} m");
     }
+}
+
+/// On 3 m windows, with random commands, pushes, falls and resets on the grid, every robot's
+/// feet and knees stay inside its window, 0.2 m clear of the edge: the window moves before a
+/// foot can leave it.
+#[test]
+fn feet_and_knees_stay_inside_a_3m_window() {
+    let mut cfg = EnvConfig::default();
+    cfg.terrain.spec = "grid".into();
+    cfg.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
+    cfg.domain_rand.push_interval_s = 1.0;
+    cfg.threads = 1;
+    let robots = 16;
+    let mut env = VecEnv::new(cfg, robots, 2).unwrap();
+    let half = (env.ground().window - 1) as f64 * env.ground().terrain.as_ref().unwrap().h / 2.0;
+    let m = env.robot_data(0).model();
+    let bodies: Vec<usize> = ["left_knee_link", "right_knee_link", "left_ankle_roll_link", "right_ankle_roll_link"].iter().map(|n| afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_BODY, n).unwrap()).collect();
+    let mut policy = afrl_policy::BatchPolicy::new(walker(), robots);
+    let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
+    let (mut worst, mut resets) = (0.0f64, 0);
+    for _ in 0..500 {
+        policy.act(env.obs(), &mut actions).unwrap();
+        env.step(&actions).unwrap();
+        policy.reset(env.dones());
+        resets += env.dones().iter().filter(|&&d| d).count();
+        for r in 0..robots {
+            let c = env.window_centre(r).unwrap();
+            let x = afrl_sim::mj::view(env.robot_data(r)).xpos();
+            for &b in &bodies {
+                worst = worst.max((x[3 * b] - c[0]).abs()).max((x[3 * b + 1] - c[1]).abs());
+            }
+        }
+    }
+    eprintln!("feet and knees at most {worst:.3} m from the window centre (half side {half} m), {resets} resets");
+    assert!(resets > 0, "no robot fell or timed out, so no reset was tried");
+    assert!(worst < half - 0.2, "a foot or knee came {worst:.3} m from the centre of a {half} m half-side window");
 }
