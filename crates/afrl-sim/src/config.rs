@@ -357,21 +357,13 @@ pub enum CurriculumMode {
     Linear,
 }
 
-/// The smallest heightfield window (m): the base moves at most 0.5 m from its centre before the
-/// window follows, and the feet stay within 0.6 m of the base.
-pub const MIN_WINDOW_SIZE: f64 = 3.0;
-
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerrainSetup {
     /// Terrain spec: `plane`, `flat`, `stairs:0.15`, `slope:0.3`, ..., or `grid`.
     pub spec: String,
     pub generator: afrl_terrain::TerrainConfig,
-    /// Side of the heightfield window each robot carries (m), at least `MIN_WINDOW_SIZE`. The
-    /// window moves when the base is `max(0.5, side / 2 - 3)` m from its centre. Only contacts
-    /// read it (the height scan and the rewards read the terrain itself), and a smaller window
-    /// spans fewer tiles, so that with `tight_window` fewer of the robot's geoms reach MuJoCo's
-    /// heightfield collision.
+    /// Side of the heightfield window each robot carries (m).
     pub window_size: f64,
     /// Stairs tiles as heightfield ramps (`heightfield`) or as solid slabs with vertical risers
     /// (`boxes`).
@@ -540,8 +532,8 @@ impl EnvConfig {
         ts.parsed_spec()?;
         ts.generator.validate().map_err(|e| e.within("terrain.generator"))?;
         positive("terrain.window_size", ts.window_size)?;
-        if ts.window_size < MIN_WINDOW_SIZE {
-            return Err(bad("terrain.window_size", ts.window_size, &format!("must be at least {MIN_WINDOW_SIZE} m (the feet must stay inside the window between its moves)")));
+        if ts.window_size < 8.0 {
+            return Err(bad("terrain.window_size", ts.window_size, "must be at least 8 m (the robot and its height scan must stay inside)"));
         }
         non_negative("terrain.spawn_xy_noise", ts.spawn_xy_noise)?;
         let hs = &self.height_scan;

@@ -164,9 +164,6 @@ impl Ground {
     pub fn needs_recentre(&self, w: Window, x: f64, y: f64, margin: f64) -> bool {
         let (Some(t), Some([cx, cy])) = (&self.terrain, self.window_centre(w)) else { return false };
         let half = (self.window - 1) as f64 * t.h / 2.0;
-        // A small window moves once the base is 0.5 m from its centre, so the feet (0.6 m from
-        // the base at most) stay inside; from 7 m on the margin is the caller's.
-        let margin = margin.min(half - 0.5);
         (x - cx).abs() > half - margin || (y - cy).abs() > half - margin
     }
 

@@ -148,8 +148,8 @@ fn on_the_grids_easiest_row_the_walker_stands_and_walks_as_on_single_tiles() {
 /// A window sized to the heights inside it (`terrain.tight_window`) is as invisible: each move
 /// rescales the heightfield to the new window's range, and the walk still follows the walk on a
 /// window that never moves, to the same bounds as above. (An 8 m window spans these single
-/// tiles' whole range; `a_tight_small_window_carries_the_terrain_after_every_move` checks a
-/// window that spans less.)
+/// tiles' whole range, so it stores the samples as the full-range window does; on the grid a
+/// tight window spans less, and there it changes contacts: `docs/terrain.md`.)
 #[test]
 fn a_tight_window_moves_as_invisibly() {
     let steps = 300;
@@ -164,113 +164,4 @@ fn a_tight_window_moves_as_invisibly() {
         fixed.terrain.tight_window = false;
         walks_alike(moving, fixed, cmd, steps, &format!("tight {spec}"));
     }
-}
-
-/// The smallest window (3 m, moving once the base is 0.5 m from its centre) is as invisible as
-/// an 8 m one, although it moves every 50-70 steps here.
-#[test]
-fn the_smallest_window_moves_as_invisibly() {
-    let steps = 300;
-    for (spec, cmd) in [("flat", [0.45, 0.45, 0.0]), ("random:0.02", [0.45, -0.4, 0.0]), ("slope:0.1", [0.6, 0.0, 0.0])] {
-        let mut moving = nominal(spec);
-        moving.terrain.generator.border = 8.0;
-        moving.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
-        moving.episode_length_s = 30.0;
-        let mut fixed = moving.clone();
-        fixed.terrain.window_size = 60.0;
-        walks_alike(moving, fixed, cmd, steps, &format!("3 m window {spec}"));
-    }
-    let mut small = nominal("flat");
-    small.terrain.window_size = 2.9;
-    let err = small.validate().unwrap_err().to_string();
-    assert!(err.contains("terrain.window_size") && err.contains("at least 3 m"), "{err}");
-}
-
-/// A tight window smaller than the terrain's tile spans fewer heights than a full-range one, so
-/// it stores every sample differently (normalized to its own range): MuJoCo's MPR then finds
-/// contacts that differ within its tolerance (the base 1e-7 m apart after the first contact
-/// step), and a walk amplifies that like any round-off. So instead of following the fixed
-/// window's walk, the 3 m tight window must carry the terrain itself: every 10 steps, and at
-/// every move, rays around the robot hit the same heights as on a 60 m full-range window, to
-/// 1e-6 m.
-/// (An 8 m window on these single tiles spans the whole range, so it stores the samples as the
-/// full-range window does, and `a_tight_window_moves_as_invisibly` follows the fixed walk.)
-#[test]
-fn a_tight_small_window_carries_the_terrain_after_every_move() {
-    for (spec, cmd) in [("random:0.02", [0.45, -0.4, 0.0]), ("slope:0.1", [0.6, 0.0, 0.0])] {
-        let mut tight = nominal(spec);
-        tight.terrain.generator.border = 8.0;
-        tight.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
-        tight.terrain.tight_window = true;
-        tight.episode_length_s = 30.0;
-        let mut loose = tight.clone();
-        loose.terrain.window_size = 60.0;
-        loose.terrain.tight_window = false;
-        let reference = VecEnv::new(loose.clone(), 1, 0).unwrap();
-        let mut env = VecEnv::new(tight, 1, 0).unwrap();
-        env.set_fixed_command(Some(cmd));
-        let mut policy = afrl_policy::BatchPolicy::new(walker(), 1);
-        let mut actions = vec![0.0f32; afrl_sim::NUM_ACTIONS];
-        let (mut centre, mut moves, mut rays, mut worst) = (env.window_centre(0), 0, 0, 0.0f64);
-        for k in 0..300 {
-            policy.act(env.obs(), &mut actions).unwrap();
-            env.step(&actions).unwrap();
-            assert!(!env.dones()[0], "{spec}: the walker fell on the tight window");
-            let moved = env.window_centre(0) != centre;
-            if !moved && k % 10 != 0 {
-                continue;
-            }
-            centre = env.window_centre(0);
-            moves += moved as usize;
-            // Over the window, 0.2 m inside its edges, off the sample lines (a ray along a cell
-            // edge may slip between its triangles).
-            let c = centre.unwrap();
-            for a in 0..11 {
-                for b in 0..11 {
-                    let (x, y) = (c[0] - 1.3 + a as f64 * 0.2377 + 0.0131, c[1] - 1.3 + b as f64 * 0.2411 + 0.0173);
-                    worst = worst.max((env.raycast_ground(0, x, y) - reference.raycast_ground(0, x, y)).abs());
-                    rays += 1;
-                }
-            }
-        }
-        eprintln!("{spec}: {moves} moves, {rays} rays, worst {worst:e} m");
-        assert!(moves >= 3, "{spec}: the window moved {moves} times");
-        assert!(worst < 1e-6, "{spec}: rays on the tight window differ by {worst:e} m");
-    }
-}
-
-/// On 3 m windows, with random commands, pushes, falls and resets on the grid, every robot's
-/// feet and knees stay inside its window, 0.2 m clear of the edge: the window moves before a
-/// foot can leave it.
-#[test]
-fn feet_and_knees_stay_inside_a_3m_window() {
-    let mut cfg = EnvConfig::default();
-    cfg.terrain.spec = "grid".into();
-    cfg.terrain.window_size = afrl_sim::config::MIN_WINDOW_SIZE;
-    cfg.domain_rand.push_interval_s = 1.0;
-    cfg.threads = 1;
-    let robots = 16;
-    let mut env = VecEnv::new(cfg, robots, 2).unwrap();
-    let half = (env.ground().window - 1) as f64 * env.ground().terrain.as_ref().unwrap().h / 2.0;
-    let m = env.robot_data(0).model();
-    let bodies: Vec<usize> = ["left_knee_link", "right_knee_link", "left_ankle_roll_link", "right_ankle_roll_link"].iter().map(|n| afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_BODY, n).unwrap()).collect();
-    let mut policy = afrl_policy::BatchPolicy::new(walker(), robots);
-    let mut actions = vec![0.0f32; robots * afrl_sim::NUM_ACTIONS];
-    let (mut worst, mut resets) = (0.0f64, 0);
-    for _ in 0..500 {
-        policy.act(env.obs(), &mut actions).unwrap();
-        env.step(&actions).unwrap();
-        policy.reset(env.dones());
-        resets += env.dones().iter().filter(|&&d| d).count();
-        for r in 0..robots {
-            let c = env.window_centre(r).unwrap();
-            let x = afrl_sim::mj::view(env.robot_data(r)).xpos();
-            for &b in &bodies {
-                worst = worst.max((x[3 * b] - c[0]).abs()).max((x[3 * b + 1] - c[1]).abs());
-            }
-        }
-    }
-    eprintln!("feet and knees at most {worst:.3} m from the window centre (half side {half} m), {resets} resets");
-    assert!(resets > 0, "no robot fell or timed out, so no reset was tried");
-    assert!(worst < half - 0.2, "a foot or knee came {worst:.3} m from the centre of a {half} m half-side window");
 }
