@@ -128,6 +128,11 @@ fn default_autodiff_device() -> Device {
     }
 }
 
+/// The learner's stream on process `rank` from `seed` (rank 0 draws from `seed` itself).
+fn rank_stream(seed: u64, rank: usize) -> Pcg64 {
+    Pcg64::seed_from_u64(seed ^ (rank as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
 impl Learner {
     pub fn new(cfg: PpoConfig, dims: Dims, num_envs: usize) -> Result<Self, PpoError> {
         cfg.validate_for(num_envs)?;
@@ -334,7 +339,7 @@ impl Learner {
     /// seed's, so one process trains exactly as without MPI).
     pub fn set_noise_stream(&mut self, rank: usize) {
         if rank > 0 {
-            self.rng = Pcg64::seed_from_u64(self.cfg.seed ^ (rank as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            self.rng = rank_stream(self.cfg.seed, rank);
         }
     }
 
@@ -342,7 +347,7 @@ impl Learner {
     /// replicate forked from a checkpoint (whose stream it would otherwise continue); on
     /// process `rank` as `set_noise_stream`.
     pub fn reseed(&mut self, seed: u64, rank: usize) {
-        self.rng = Pcg64::seed_from_u64(seed ^ 0x5eed_f0e4_0000_0001 ^ (rank as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        self.rng = rank_stream(seed ^ 0x5eed_f0e4_0000_0001, rank);
     }
 
     /// Process 0's weights on every process (a fresh or `--init-from` start).

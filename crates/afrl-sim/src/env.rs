@@ -706,11 +706,8 @@ mod slab_parking_tests {
         for r in env.robots.iter_mut() {
             let slots = env.task.layout.slab_slots.as_ref().unwrap();
             let m = unsafe { r.data.model_mut() };
-            for (&g, &b) in slots.geom.iter().zip(&slots.body) {
-                m.geom_contype_mut()[g] = 1;
-                m.geom_conaffinity_mut()[g] = 2;
-                m.body_contype_mut()[b] = 1;
-                m.body_conaffinity_mut()[b] = 2;
+            for k in 0..slots.geom.len() {
+                slots.set_colliding(m, k, true);
             }
         }
     }

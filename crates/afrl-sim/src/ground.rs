@@ -240,11 +240,7 @@ impl Ground {
             let g = slots.geom[k];
             let aabb = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
             let model: &mut MjModel = unsafe { data.model_mut() };
-            let (ct, ca) = if placed { (1, 2) } else { (0, 0) };
-            model.geom_contype_mut()[g] = ct;
-            model.geom_conaffinity_mut()[g] = ca;
-            model.body_contype_mut()[slots.body[k]] = ct;
-            model.body_conaffinity_mut()[slots.body[k]] = ca;
+            slots.set_colliding(model, k, placed);
             model.geom_size_mut()[g] = half;
             model.geom_aabb_mut()[g] = aabb;
             model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
@@ -309,6 +305,16 @@ pub struct SlabSlots {
 }
 
 impl SlabSlots {
+    /// Lets box `k` collide with the robot (contype 1, conaffinity 2, as compiled) or with
+    /// nothing (0 and 0), on its geom and its body, whose values MuJoCo's broad phase reads.
+    pub(crate) fn set_colliding(&self, model: &mut MjModel, k: usize, on: bool) {
+        let (ct, ca) = if on { (1, 2) } else { (0, 0) };
+        model.geom_contype_mut()[self.geom[k]] = ct;
+        model.geom_conaffinity_mut()[self.geom[k]] = ca;
+        model.body_contype_mut()[self.body[k]] = ct;
+        model.body_conaffinity_mut()[self.body[k]] = ca;
+    }
+
     /// The slab boxes of a compiled model, or None when it has none.
     pub fn find(m: &MjModel) -> Option<Self> {
         let mv = mj::ModelView(m);
