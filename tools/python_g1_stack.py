@@ -307,6 +307,9 @@ class G1BatchEnv:
         for i in range(k):
             m = copy.deepcopy(base)
             m.geom_friction[robot_geoms, 0] = 0.5 * (self.friction[i] + GROUND_FRICTION) if randomize else 1.0
+            # afrl's plane model meets the floor through explicit contact pairs, which carry
+            # their own friction.
+            m.pair_friction[:, :2] = m.geom_friction[robot_geoms[0], 0]
             m.body_mass[pelvis] = nominal_mass + self.added_mass[i]
             mujoco.mj_setConst(m, scratch)
             drawn.append(m)
@@ -640,6 +643,7 @@ def selftest(a, xml):
     for r in range(min(n, 4)):
         m = copy.deepcopy(motor_base)
         m.geom_friction[m.geom_bodyid != 0, 0] = env.models[r].geom_friction[m.geom_bodyid != 0, 0]
+        m.pair_friction[:] = env.models[r].pair_friction
         m.body_mass[pelvis] = env.models[r].body_mass[pelvis]
         d = mujoco.MjData(m)
         mujoco.mj_setConst(m, d)

@@ -64,7 +64,8 @@ enum Command {
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
-    /// Write afrl's G1 12-DoF MJCF (on a floor plane), e.g. for `sim2sim --xml` or a viewer.
+    /// Write afrl's G1 12-DoF MJCF (on a floor plane), e.g. for `sim2sim --xml` or a viewer. Its
+    /// geoms meet the floor through explicit contact pairs, so friction lives in `pair_friction`.
     Model {
         #[arg(long)]
         out: std::path::PathBuf,

@@ -141,6 +141,11 @@ pub fn geom_friction_mut(m: &mut MjModel) -> &mut [f64] {
     m.geom_friction_mut().as_flattened_mut()
 }
 
+/// Friction of the explicit contact pairs, five numbers each (tangent 1 and 2, spin, roll 1 and 2).
+pub fn pair_friction_mut(m: &mut MjModel) -> &mut [f64] {
+    m.pair_friction_mut().as_flattened_mut()
+}
+
 pub fn body_pos_mut(m: &mut MjModel) -> &mut [f64] {
     m.body_pos_mut().as_flattened_mut()
 }

@@ -77,6 +77,16 @@ pub const PENALIZED_KNEES: [&str; 2] = ["left_knee_link", "right_knee_link"];
 /// Feet (contact reward terms, swing height, air time).
 pub const FOOT_BODIES: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
 
+/// The robot's geoms that touch the ground, in the order MuJoCo numbers them.
+pub fn collision_geoms() -> Vec<String> {
+    let mut names: Vec<String> = ["pelvis_box", "torso_box", "head"].map(String::from).to_vec();
+    for side in ["left", "right"] {
+        names.extend(["hip_pitch", "hip_roll", "hip_yaw", "knee"].map(|l| format!("{side}_{l}_capsule")));
+        names.extend((0..4).map(|k| format!("{side}_sole_{k}")));
+    }
+    names
+}
+
 /// Physical options of the generated model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelOptions {
@@ -148,7 +158,8 @@ fn leg(side: &Side) -> String {
     // Contact spheres of the sole, at Unitree's positions.
     let sole: String = [(-0.05, 0.025), (-0.05, -0.025), (0.12, 0.03), (0.12, -0.03)]
         .iter()
-        .map(|(x, yy)| format!(r#"<geom class="sole" pos="{x} {yy} -0.03"/>"#))
+        .enumerate()
+        .map(|(k, (x, yy))| format!(r#"<geom name="{n}_sole_{k}" class="sole" pos="{x} {yy} -0.03"/>"#))
         .collect::<Vec<_>>()
         .join("\n                  ");
     format!(
@@ -156,19 +167,19 @@ fn leg(side: &Side) -> String {
       <body name="{n}_hip_pitch_link" pos="0 {hp_y} -0.1027">
         <inertial pos="0.002741 {hp_cy} -0.02606" quat="{hp_q}" mass="1.35" diaginertia="0.00181517 0.00153422 0.00116212"/>
         <joint name="{n}_hip_pitch_joint" axis="0 1 0" range="-2.5307 2.8798" actuatorfrcrange="-88 88"/>
-        <geom class="limb" type="capsule" size="0.045" fromto="0 {hp_g0} 0 0 {hp_g1} -0.03"/>
+        <geom name="{n}_hip_pitch_capsule" class="limb" type="capsule" size="0.045" fromto="0 {hp_g0} 0 0 {hp_g1} -0.03"/>
         <body name="{n}_hip_roll_link" pos="0 {hr_y} -0.030465" quat="0.996179 0 -0.0873386 0">
           <inertial pos="0.029812 {hr_cy} -0.087934" quat="{hr_q}" mass="1.52" diaginertia="0.00254986 0.00241169 0.00148755"/>
           <joint name="{n}_hip_roll_joint" axis="1 0 0" range="{rlo} {rhi}" actuatorfrcrange="-139 139"/>
-          <geom class="limb" type="capsule" size="0.05" fromto="0.01 0 -0.03 0.025 0 -0.1"/>
+          <geom name="{n}_hip_roll_capsule" class="limb" type="capsule" size="0.05" fromto="0.01 0 -0.03 0.025 0 -0.1"/>
           <body name="{n}_hip_yaw_link" pos="0.025001 0 -0.12412">
             <inertial pos="-0.057709 {hy_cy} -0.15078" quat="{hy_q}" mass="1.702" diaginertia="0.00776166 0.00717575 0.00160139"/>
             <joint name="{n}_hip_yaw_joint" axis="0 0 1" range="-2.7576 2.7576" actuatorfrcrange="-88 88"/>
-            <geom class="limb" type="capsule" size="0.05" fromto="-0.01 0 -0.04 -0.07 {hy_g} -0.16"/>
+            <geom name="{n}_hip_yaw_capsule" class="limb" type="capsule" size="0.05" fromto="-0.01 0 -0.04 -0.07 {hy_g} -0.16"/>
             <body name="{n}_knee_link" pos="-0.078273 {kn_y} -0.17734" quat="0.996179 0 0.0873386 0">
               <inertial pos="0.005457 {kn_cy} -0.12074" quat="{kn_q}" mass="1.932" diaginertia="{kn_i}"/>
               <joint name="{n}_knee_joint" axis="0 1 0" range="-0.087267 2.8798" actuatorfrcrange="-139 139"/>
-              <geom class="limb" type="capsule" size="0.04" fromto="0 0 -0.04 0 0 -0.24"/>
+              <geom name="{n}_knee_capsule" class="limb" type="capsule" size="0.04" fromto="0 0 -0.04 0 0 -0.24"/>
               <body name="{n}_ankle_pitch_link" pos="0 {ap_y} -0.30001">
                 <inertial pos="-0.007269 0 0.011137" quat="0.603053 0.369225 0.369225 0.603053" mass="0.074" diaginertia="1.89e-05 1.40805e-05 6.9195e-06"/>
                 <joint name="{n}_ankle_pitch_joint" axis="0 1 0" range="-0.87267 0.5236" actuatorfrcrange="-50 50"/>
@@ -205,14 +216,36 @@ fn leg(side: &Side) -> String {
 
 /// The MJCF text of the G1 on a flat floor.
 pub fn g1_mjcf(opts: &ModelOptions) -> String {
-    let (assets, ground) = crate::ground::Ground::plane().mjcf(opts.floor_friction);
-    g1_mjcf_with_ground(opts, &assets, &ground)
+    let plane = crate::ground::Ground::plane();
+    let (assets, ground) = plane.mjcf(opts.floor_friction);
+    g1_mjcf_with_ground(opts, &assets, &ground, plane.floor_pairs())
 }
 
 /// The MJCF text of the G1 with the given world geometry (floor, heightfield, ...) in place of the
-/// flat plane. World geoms must use contype 1 / conaffinity 2 to collide with the robot, and
-/// priority 0 so that the robot's (randomized) friction governs the contact.
-pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> String {
+/// flat plane.
+///
+/// With `floor_pairs = None`, MuJoCo's broad phase finds the contacts: world geoms must use
+/// contype 1 / conaffinity 2 to collide with the robot, and priority 0 so that the robot's
+/// (randomized) friction governs the contact.
+///
+/// With `floor_pairs = Some(geom)`, the robot's geoms touch only that world geom, through one
+/// explicit contact pair each, and nothing has contype or conaffinity. MuJoCo then skips its
+/// broad phase (a sweep over the robot's 12 bodies, whose geoms never collide with each other),
+/// about a tenth of a step on the plane. The pairs carry the contact parameters the broad phase
+/// would give (the robot geom's, by its priority), so the contacts are the same to the bit
+/// (tests/model.rs); a pair's friction is its own, so friction randomization writes the pairs too.
+pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str, floor_pairs: Option<&str>) -> String {
+    let (robot_collision, contact) = match floor_pairs {
+        None => (r#"contype="2" conaffinity="1""#, String::new()),
+        Some(floor) => {
+            let pairs: String = collision_geoms()
+                .iter()
+                .map(|g| format!(r#"<pair geom1="{floor}" geom2="{g}" condim="3" friction="1 1 0.005 0.0001 0.0001"/>"#))
+                .collect::<Vec<_>>()
+                .join("\n    ");
+            (r#"contype="0" conaffinity="0""#, format!("<contact>\n    {pairs}\n  </contact>"))
+        }
+    };
     let actuators: String = JOINT_NAMES
         .iter()
         .zip(EFFORT_LIMIT)
@@ -226,18 +259,21 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
        CCD, the 5 mm foot spheres get side-wall contacts from the neighbouring prism at every
        5 cm cell boundary of a heightfield, horizontal and in opposing pairs, which trip a walker
        within 3 m on a flat heightfield (issue 8). Only ground-heightfield pairs use CCD here;
-       plane contacts are analytic and unchanged. -->
-  <option timestep="{ts}" iterations="{iterations}" ls_iterations="{ls_iterations}" tolerance="{tolerance:e}"><flag nativeccd="disable"/></option>
+       plane contacts are analytic and unchanged.
+       island off: the robot is one kinematic tree, so all its constraints form a single island;
+       MuJoCo's island discovery (on by default) then costs a few per cent of every step and
+       changes no number (tests/model.rs). -->
+  <option timestep="{ts}" iterations="{iterations}" ls_iterations="{ls_iterations}" tolerance="{tolerance:e}"><flag nativeccd="disable" island="disable"/></option>
   <size memory="1M"/>
   <asset>
     {assets}
   </asset>
   <default>
     <joint damping="0.001" armature="0.01" frictionloss="0.1"/>
-    <!-- Robot geoms collide only with the world (contype 2 & world conaffinity 2), never with each
-         other; priority 1 makes the robot's own friction the contact friction, so friction
-         randomization per robot is real. -->
-    <geom contype="2" conaffinity="1" priority="1" friction="1 0.005 0.0001" rgba="0.6 0.6 0.65 1"/>
+    <!-- Robot geoms collide only with the world (contype 2 & world conaffinity 2, or explicit
+         pairs with the floor), never with each other; priority 1 makes the robot's own friction
+         the contact friction, so friction randomization per robot is real. -->
+    <geom {robot_collision} priority="1" friction="1 0.005 0.0001" rgba="0.6 0.6 0.65 1"/>
     <default class="sole"><geom type="sphere" size="0.005" rgba="0.2 0.2 0.2 1"/></default>
     <default class="limb"><geom rgba="0.5 0.5 0.55 1"/></default>
     <default class="visual"><geom contype="0" conaffinity="0" group="1" rgba="0.25 0.25 0.3 1"/></default>
@@ -256,6 +292,7 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str) -> S
       {right}
     </body>
   </worldbody>
+  {contact}
   <actuator>
     {actuators}
   </actuator>

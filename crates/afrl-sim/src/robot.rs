@@ -180,7 +180,8 @@ pub fn randomized_model(base: &MjModel, cfg: &EnvConfig, layout: &Layout, draw: 
 }
 
 /// Contact friction of every robot geom (robot geoms have contact priority, so this is the
-/// friction of their contacts) and the pelvis mass, in the robot's own model.
+/// friction of their contacts) and of the floor's contact pairs (on the plane every pair is a
+/// robot geom's), and the pelvis mass, in the robot's own model.
 fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_mass: f64) {
     let model = unsafe { data.model_mut() };
     let fr = mj::geom_friction_mut(model);
@@ -188,6 +189,9 @@ fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_m
         if b != 0 {
             fr[3 * g] = friction;
         }
+    }
+    for pair in mj::pair_friction_mut(model).chunks_exact_mut(5) {
+        pair[..2].fill(friction);
     }
     mj::body_mass_mut(model)[layout.pelvis] = pelvis_mass;
     unsafe {

@@ -279,6 +279,31 @@ fn friction_really_differs_per_robot() {
     assert!(slide_lo > slide_hi + 0.01, "low friction {} slid {slide_lo}, high friction {} slid {slide_hi}", env.friction(lo), env.friction(hi));
 }
 
+/// Every contact a robot makes has the friction its randomization drew, on the plane (where
+/// the floor's contact pairs carry it) as on terrain (where the robot geom's priority does).
+#[test]
+fn each_contact_has_the_robots_drawn_friction() {
+    for terrain in ["plane", "stairs:0.1"] {
+        let mut cfg = quiet();
+        cfg.terrain.spec = terrain.into();
+        cfg.domain_rand.randomize_friction = true;
+        let mut env = VecEnv::new(cfg, 4, 3).unwrap();
+        for _ in 0..15 {
+            env.step(&zeros(&env)).unwrap();
+        }
+        let mut contacts = 0;
+        for r in 0..4 {
+            let f = env.contact_friction(r);
+            for c in afrl_sim::mj::view(env.robot_data(r)).contacts() {
+                assert_eq!(c.friction[..2], [f, f], "{terrain}, robot {r}");
+                contacts += 1;
+            }
+        }
+        let distinct: std::collections::BTreeSet<u64> = (0..4).map(|r| env.contact_friction(r).to_bits()).collect();
+        assert!(contacts >= 16 && distinct.len() == 4, "{terrain}: {contacts} contacts, {} frictions", distinct.len());
+    }
+}
+
 #[test]
 fn added_base_mass_differs_per_robot_within_range() {
     let mut cfg = quiet();

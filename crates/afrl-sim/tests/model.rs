@@ -125,3 +125,92 @@ fn solver_settings_reach_the_model_and_default_to_mujocos() {
     let f = &fewer.ffi().opt;
     assert_eq!((f.iterations, f.ls_iterations, f.tolerance), (7, 9, 1e-6));
 }
+
+/// Steps the G1 on `ground` for `steps` physics steps with PD targets that jump at random every 4
+/// steps and a reset whenever the pelvis falls below 0.45 m, so that soles, legs and trunk all
+/// touch the ground. Returns the bits of qpos and qvel after every step and the number of steps
+/// that had contacts.
+fn kicked_trajectory(xml: &str, steps: usize) -> (Vec<u64>, usize) {
+    let mut d = mj::Data::new(mj::compile(xml).unwrap().into());
+    let (qadr, vadr) = joint_addr(&d);
+    let qpos0: Vec<f64> = mj::view(&d).qpos().to_vec();
+    let mut lcg: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut uniform = move || {
+        lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (lcg >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let (mut bits, mut touching) = (Vec::new(), 0);
+    let mut target = DEFAULT_POSE;
+    for t in 0..steps {
+        if t % 4 == 0 {
+            for (i, q) in target.iter_mut().enumerate() {
+                *q = DEFAULT_POSE[i] + 0.6 * uniform();
+            }
+        }
+        let v = mj::view(&d);
+        if v.qpos()[2] < 0.45 {
+            let mut w = mj::view_mut(&mut d);
+            w.qpos().copy_from_slice(&qpos0);
+            w.qvel().iter_mut().for_each(|x| *x = 0.0);
+            w.qpos()[0] = 0.4 * uniform();
+        }
+        let v = mj::view(&d);
+        let tau: Vec<f64> = (0..NUM_DOF)
+            .map(|i| pd_torque(i, KP[i], KD[i], target[i], v.qpos()[qadr[i]], v.qvel()[vadr[i]]))
+            .collect();
+        mj::view_mut(&mut d).ctrl().copy_from_slice(&tau);
+        mj::step(&mut d);
+        let v = mj::view(&d);
+        touching += usize::from(!v.contacts().is_empty());
+        bits.extend(v.qpos().iter().chain(v.qvel().iter()).map(|x| x.to_bits()));
+    }
+    (bits, touching)
+}
+
+/// The model leaves MuJoCo's constraint-island discovery off (a robot is one kinematic tree, so
+/// there is one island at most), and the physics is the same to the bit as with it on: on the
+/// plane, and on a heightfield with a box on it, through falls and resets.
+#[test]
+fn island_discovery_is_off_and_changes_no_number() {
+    let ours = mj::compile(&g1_mjcf(&ModelOptions::default())).unwrap();
+    assert_ne!(ours.ffi().opt.disableflags & mujoco_rs::mujoco_c::mjtDisableBit::mjDSBL_ISLAND as i32, 0);
+    let elevation: Vec<String> = (0..21 * 21).map(|k| if k % 21 > 12 { "1" } else { "0" }.to_string()).collect();
+    let assets = format!(r#"<hfield name="t" nrow="21" ncol="21" size="2 2 0.1 0.1" elevation="{}"/>"#, elevation.join(" "));
+    let rough = r#"<geom type="hfield" hfield="t" pos="0 0 -0.1" contype="1" conaffinity="2"/><geom type="box" size="0.15 1 0.06" pos="0.35 0 0.06" contype="1" conaffinity="2"/>"#;
+    let grounds = [g1_mjcf(&ModelOptions::default()), g1_mjcf_with_ground(&ModelOptions::default(), &assets, rough, None)];
+    for (name, xml) in ["plane", "heightfield and box"].iter().zip(&grounds) {
+        let with_islands = xml.replace(r#" island="disable""#, "");
+        assert_ne!(&with_islands, xml, "{name}: the flag is in the MJCF");
+        let (off, touching) = kicked_trajectory(xml, 3000);
+        let (on, _) = kicked_trajectory(&with_islands, 3000);
+        assert!(touching > 1500, "{name}: only {touching} steps with contacts");
+        assert!(off == on, "{name}: island discovery changed the trajectory");
+        // The comparison sees a change of the physics: explicit instead of implicit joint
+        // damping (0.001 N m s/rad) is one.
+        let explicit_damping = xml.replace(r#" island="disable""#, r#" island="disable" eulerdamp="disable""#);
+        assert!(kicked_trajectory(&explicit_damping, 3000).0 != off, "{name}: a physics change went unseen");
+    }
+}
+
+/// On the plane the robot's geoms meet the floor through explicit contact pairs, one per geom,
+/// and MuJoCo's broad phase has nothing to sweep; the physics is the same to the bit as with the
+/// broad phase finding the same contacts.
+#[test]
+fn floor_pairs_give_the_broad_phases_contacts_to_the_bit() {
+    let paired = mj::compile(&g1_mjcf(&ModelOptions::default())).unwrap();
+    let mv = mj::ModelView(&paired);
+    assert_eq!(paired.ffi().npair as usize, collision_geoms().len());
+    assert!(paired.geom_contype().iter().chain(paired.geom_conaffinity()).all(|&c| c == 0), "a geom would enter the broad phase");
+    // Every geom that can touch anything is in a pair: the robot's non-visual geoms.
+    let touching = (0..mv.geom_type().len()).filter(|&g| mv.geom_bodyid()[g] != 0 && paired.geom_group()[g] == 0).count();
+    assert_eq!(touching, collision_geoms().len());
+
+    let (assets, floor) = afrl_sim::ground::Ground::plane().mjcf(1.0);
+    let swept_floor = floor.replace(r#"contype="0" conaffinity="0""#, r#"contype="1" conaffinity="2""#);
+    assert_ne!(swept_floor, floor);
+    let swept = g1_mjcf_with_ground(&ModelOptions::default(), &assets, &swept_floor, None);
+    let (with_pairs, touching) = kicked_trajectory(&g1_mjcf(&ModelOptions::default()), 3000);
+    let (with_broad_phase, _) = kicked_trajectory(&swept, 3000);
+    assert!(touching > 1500, "only {touching} steps with contacts");
+    assert!(with_pairs == with_broad_phase, "the floor pairs changed the trajectory");
+}
