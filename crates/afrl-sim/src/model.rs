@@ -230,7 +230,7 @@ pub fn g1_mjcf(opts: &ModelOptions) -> String {
 ///
 /// With `floor_pairs = Some(geom)`, the robot's geoms touch only that world geom, through one
 /// explicit contact pair each, and nothing has contype or conaffinity. MuJoCo then skips its
-/// broad phase (a sweep over the robot's 12 bodies, whose geoms never collide with each other),
+/// broad phase (a sweep over the robot's bodies, whose geoms never collide with each other),
 /// about a tenth of a step on the plane. The pairs carry the contact parameters the broad phase
 /// would give (the robot geom's, by its priority), so the contacts are the same to the bit
 /// (tests/model.rs); a pair's friction is its own, so friction randomization writes the pairs too.
