@@ -5,7 +5,8 @@
 
 The model (from `afrl model --out g1.xml`) is stepped on one thread under a PD law toward the
 default pose plus Gaussian targets that change every 4 steps, reset when the pelvis drops below
-0.4 m, so the feet, legs and trunk all touch the floor. Variants, alternating in each repetition:
+0.4 m, so that it lands, stumbles and falls again and again. Variants, alternating in each
+repetition:
   as-is         the model as written;
   islands-on    island discovery enabled again (the model disables it);
   eulerdamp-off joint damping integrated explicitly instead of implicitly.

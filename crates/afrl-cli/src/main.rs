@@ -65,7 +65,9 @@ enum Command {
     #[command(subcommand)]
     Bench(BenchCommand),
     /// Write afrl's G1 12-DoF MJCF (on a floor plane), e.g. for `sim2sim --xml` or a viewer. Its
-    /// geoms meet the floor through explicit contact pairs, so friction lives in `pair_friction`.
+    /// geoms meet the floor through explicit contact pairs and have no contype bits: friction
+    /// lives in `pair_friction`, and a geom added to the world needs pairs or contype bits on the
+    /// robot's geoms to touch them (`sim2sim` sets them for its box stairs).
     Model {
         #[arg(long)]
         out: std::path::PathBuf,

@@ -202,7 +202,8 @@ fn scene(xml_path: &Path, terrain: &BoxTerrain, strip_meshes: bool, dt: f64) -> 
         xml = remove_elements(&xml, "mesh", |_| true);
         xml = remove_elements(&xml, "geom", |e| e.contains(" mesh=\""));
     }
-    // contype/conaffinity all ones: the boxes collide with whatever bits the robot's geoms use.
+    // contype/conaffinity all ones: the boxes collide with whatever bits the robot's geoms use
+    // (afrl's own G1 has none: `let_boxes_meet_paired_geoms` gives it one).
     let boxes: String = terrain
         .boxes()
         .iter()
@@ -220,9 +221,32 @@ fn scene(xml_path: &Path, terrain: &BoxTerrain, strip_meshes: bool, dt: f64) -> 
         let floor = r#"<geom name="afrl_floor" type="plane" size="0 0 0.05" contype="65535" conaffinity="65535"/>"#;
         model = compile_beside(xml_path, &with(&format!("{floor}{boxes}"))?)?;
     }
+    if !terrain.boxes().is_empty() {
+        let_boxes_meet_paired_geoms(&mut model);
+    }
     // SAFETY: opt.timestep is a plain field of the compiled model, read by the next mj_step.
     unsafe { model.ffi_mut().opt.timestep = dt };
     Ok(model)
+}
+
+/// afrl's MJCF meets its floor through explicit contact pairs, and its robot geoms carry no
+/// contype or conaffinity (`afrl_sim::model::g1_mjcf_with_ground`), so the broad phase would
+/// never pair them with the box stairs. Each geom that is in a pair and has neither gets
+/// contype 1, and its body too: the boxes' conaffinity matches it, and no robot geom's
+/// conaffinity (0) does, so the robot still does not collide with itself. Returns how many
+/// geoms it changed.
+fn let_boxes_meet_paired_geoms(model: &mut MjModel) -> usize {
+    let paired: std::collections::BTreeSet<usize> = model.pair_geom1().iter().chain(model.pair_geom2()).map(|&g| g as usize).collect();
+    let silent: Vec<usize> = paired
+        .into_iter()
+        .filter(|&g| model.geom_bodyid()[g] != 0 && model.geom_contype()[g] == 0 && model.geom_conaffinity()[g] == 0)
+        .collect();
+    for &g in &silent {
+        let body = model.geom_bodyid()[g] as usize;
+        model.geom_contype_mut()[g] = 1;
+        model.body_contype_mut()[body] |= 1;
+    }
+    silent.len()
 }
 
 /// Compiles MJCF text as if it were the file at `path`, so includes and mesh paths resolve.
@@ -543,4 +567,51 @@ fn simulate(model: &MjModel, cfg: &DeployConfig, policy: &mut DeployPolicy, terr
         tracking_error: err_sum / samples.max(1) as f64,
         yaw_rate_error: yaw_sum / samples.max(1) as f64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// afrl's own G1, dropped onto the top of the box stairs, stands on the boxes (its soles
+    /// reach only the floor through their pairs) and does not sink to the floor.
+    #[test]
+    fn afrl_g1_stands_on_box_stairs() {
+        let spec: afrl_terrain::TerrainSpec = "stairs:0.15".parse().unwrap();
+        let terrain = BoxTerrain::from_spec(&spec, 0.3, 4, 3.0).unwrap();
+        let mut model = scene(Path::new(BUILTIN_G1), &terrain, false, 0.002).unwrap();
+        assert_eq!(let_boxes_meet_paired_geoms(&mut model), 0, "scene() already let the boxes meet the robot");
+        let top = terrain.steps as f64 * terrain.rise;
+        let x = terrain.first_riser_x + terrain.steps as f64 * terrain.tread + 0.5;
+        assert!((terrain.height_at(x) - top).abs() < 1e-9, "x = {x} is on the top landing");
+        let mut d = afrl_sim::mj::Data::new(model.into());
+        let (qadr, vadr): (Vec<usize>, Vec<usize>) = {
+            let m = d.model();
+            afrl_sim::model::JOINT_NAMES
+                .iter()
+                .map(|n| {
+                    let j = afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_JOINT, n).unwrap();
+                    (m.jnt_qposadr()[j] as usize, m.jnt_dofadr()[j] as usize)
+                })
+                .unzip()
+        };
+        {
+            let mut w = afrl_sim::mj::view_mut(&mut d);
+            w.qpos()[0] = x;
+            w.qpos()[2] = top + 0.8;
+            for (i, &a) in qadr.iter().enumerate() {
+                w.qpos()[a] = afrl_sim::model::DEFAULT_POSE[i];
+            }
+        }
+        for _ in 0..250 {
+            let v = afrl_sim::mj::view(&d);
+            let tau: Vec<f64> = (0..afrl_sim::model::NUM_DOF)
+                .map(|i| afrl_sim::model::pd_torque(i, afrl_sim::model::KP[i], afrl_sim::model::KD[i], afrl_sim::model::DEFAULT_POSE[i], v.qpos()[qadr[i]], v.qvel()[vadr[i]]))
+                .collect();
+            afrl_sim::mj::view_mut(&mut d).ctrl().copy_from_slice(&tau);
+            afrl_sim::mj::step(&mut d);
+        }
+        let z = afrl_sim::mj::view(&d).qpos()[2];
+        assert!(z > top + 0.7, "the pelvis is at {z} m, the landing at {top} m: the robot went through the boxes");
+    }
 }

@@ -122,7 +122,7 @@ pub fn build_model_on(cfg: &EnvConfig, ground: &Ground) -> Result<MjModel, EnvEr
         solver_ls_iterations: cfg.sim.solver_ls_iterations,
         solver_tolerance: cfg.sim.solver_tolerance,
     };
-    let xml = g1_mjcf_with_ground(&opts, &assets, &geom, ground.floor_pairs());
+    let xml = g1_mjcf_with_ground(&opts, &assets, &geom, ground.paired_floor());
     Ok(mj::compile(&xml)?)
 }
 

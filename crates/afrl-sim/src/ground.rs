@@ -105,7 +105,7 @@ impl Ground {
     /// The world geom the robot's geoms meet through explicit contact pairs instead of MuJoCo's
     /// broad phase (`model::g1_mjcf_with_ground`): the plane's floor. A terrain's slabs move
     /// with each robot and are found by the broad phase, so on terrain there is none.
-    pub fn floor_pairs(&self) -> Option<&'static str> {
+    pub fn paired_floor(&self) -> Option<&'static str> {
         self.terrain.is_none().then_some(FLOOR)
     }
 
@@ -115,7 +115,7 @@ impl Ground {
             // A small checker texture (3 KB per model copy) so pictures show motion over the floor.
             None => (
                 r#"<texture name="floor_grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.82" rgb2="0.68 0.68 0.7" width="32" height="32"/><material name="floor_grid" texture="floor_grid" texrepeat="1 1" texuniform="true"/>"#.to_string(),
-                format!(r#"<geom name="{FLOOR}" type="plane" size="0 0 0.05" group="{GROUND_GROUP}" friction="{plane_friction} 0.005 0.0001" contype="0" conaffinity="0" priority="0" material="floor_grid"/>"#),
+                format!(r#"<geom name="{FLOOR}" type="plane" size="0 0 0.05" group="{GROUND_GROUP}" friction="{plane_friction} 0.005 0.0001" contype="1" conaffinity="2" priority="0" material="floor_grid"/>"#),
             ),
             Some(t) => {
                 let r = (self.window - 1) as f64 * t.h / 2.0;

@@ -77,6 +77,10 @@ pub const PENALIZED_KNEES: [&str; 2] = ["left_knee_link", "right_knee_link"];
 /// Feet (contact reward terms, swing height, air time).
 pub const FOOT_BODIES: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
 
+/// Friction of the robot's geoms (sliding, torsional, rolling) before randomization; a floor
+/// pair carries it as MuJoCo's five numbers (sliding and rolling twice).
+pub const ROBOT_FRICTION: [f64; 3] = [1.0, 0.005, 0.0001];
+
 /// The robot's geoms that touch the ground, in the order MuJoCo numbers them.
 pub fn collision_geoms() -> Vec<String> {
     let mut names: Vec<String> = ["pelvis_box", "torso_box", "head"].map(String::from).to_vec();
@@ -218,29 +222,32 @@ fn leg(side: &Side) -> String {
 pub fn g1_mjcf(opts: &ModelOptions) -> String {
     let plane = crate::ground::Ground::plane();
     let (assets, ground) = plane.mjcf(opts.floor_friction);
-    g1_mjcf_with_ground(opts, &assets, &ground, plane.floor_pairs())
+    g1_mjcf_with_ground(opts, &assets, &ground, plane.paired_floor())
 }
 
 /// The MJCF text of the G1 with the given world geometry (floor, heightfield, ...) in place of the
 /// flat plane.
 ///
-/// With `floor_pairs = None`, MuJoCo's broad phase finds the contacts: world geoms must use
+/// With `paired_floor = None`, MuJoCo's broad phase finds the contacts: world geoms must use
 /// contype 1 / conaffinity 2 to collide with the robot, and priority 0 so that the robot's
 /// (randomized) friction governs the contact.
 ///
-/// With `floor_pairs = Some(geom)`, the robot's geoms touch only that world geom, through one
-/// explicit contact pair each, and nothing has contype or conaffinity. MuJoCo then skips its
-/// broad phase (a sweep over the robot's bodies, whose geoms never collide with each other),
-/// about a tenth of a step on the plane. The pairs carry the contact parameters the broad phase
-/// would give (the robot geom's, by its priority), so the contacts are the same to the bit
-/// (tests/model.rs); a pair's friction is its own, so friction randomization writes the pairs too.
-pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str, floor_pairs: Option<&str>) -> String {
-    let (robot_collision, contact) = match floor_pairs {
+/// With `paired_floor = Some(geom)`, the robot's geoms touch only that world geom, through one
+/// explicit contact pair each, and have no contype or conaffinity. MuJoCo's broad phase then
+/// has no robot body to sweep (it swept them every step, only to drop every robot-robot pair),
+/// which saves a few per cent of a step on the plane. The pairs carry the contact parameters the
+/// broad phase would give (the robot geom's, by its priority), so the contacts are the same to
+/// the bit (tests/model.rs); a pair's friction is its own, so friction randomization writes the
+/// pairs too. World geoms added later find no robot geom: `afrl sim2sim` gives the paired geoms
+/// a contype bit when it adds its box stairs.
+pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str, paired_floor: Option<&str>) -> String {
+    let (robot_collision, contact) = match paired_floor {
         None => (r#"contype="2" conaffinity="1""#, String::new()),
         Some(floor) => {
+            let [slide, spin, roll] = ROBOT_FRICTION;
             let pairs: String = collision_geoms()
                 .iter()
-                .map(|g| format!(r#"<pair geom1="{floor}" geom2="{g}" condim="3" friction="1 1 0.005 0.0001 0.0001"/>"#))
+                .map(|g| format!(r#"<pair geom1="{floor}" geom2="{g}" condim="3" friction="{slide} {slide} {spin} {roll} {roll}"/>"#))
                 .collect::<Vec<_>>()
                 .join("\n    ");
             (r#"contype="0" conaffinity="0""#, format!("<contact>\n    {pairs}\n  </contact>"))
@@ -273,7 +280,7 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str, floo
     <!-- Robot geoms collide only with the world (contype 2 & world conaffinity 2, or explicit
          pairs with the floor), never with each other; priority 1 makes the robot's own friction
          the contact friction, so friction randomization per robot is real. -->
-    <geom {robot_collision} priority="1" friction="1 0.005 0.0001" rgba="0.6 0.6 0.65 1"/>
+    <geom {robot_collision} priority="1" friction="{slide} {spin} {roll}" rgba="0.6 0.6 0.65 1"/>
     <default class="sole"><geom type="sphere" size="0.005" rgba="0.2 0.2 0.2 1"/></default>
     <default class="limb"><geom rgba="0.5 0.5 0.55 1"/></default>
     <default class="visual"><geom contype="0" conaffinity="0" group="1" rgba="0.25 0.25 0.3 1"/></default>
@@ -299,6 +306,9 @@ pub fn g1_mjcf_with_ground(opts: &ModelOptions, assets: &str, ground: &str, floo
 </mujoco>
 "#,
         ts = opts.timestep,
+        slide = ROBOT_FRICTION[0],
+        spin = ROBOT_FRICTION[1],
+        roll = ROBOT_FRICTION[2],
         iterations = opts.solver_iterations,
         ls_iterations = opts.solver_ls_iterations,
         tolerance = opts.solver_tolerance,

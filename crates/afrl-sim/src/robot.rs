@@ -179,9 +179,10 @@ pub fn randomized_model(base: &MjModel, cfg: &EnvConfig, layout: &Layout, draw: 
     *m
 }
 
-/// Contact friction of every robot geom (robot geoms have contact priority, so this is the
-/// friction of their contacts) and of the floor's contact pairs (on the plane every pair is a
-/// robot geom's), and the pelvis mass, in the robot's own model.
+/// Contact friction of every robot geom (robot geoms have contact priority, so on terrain this
+/// is the friction of their contacts) and of every explicit contact pair (on the plane each
+/// robot geom meets the floor through one, which carries its own friction), and the pelvis
+/// mass, in the robot's own model.
 fn apply_randomization(data: &mut Data, layout: &Layout, friction: f64, pelvis_mass: f64) {
     let model = unsafe { data.model_mut() };
     let fr = mj::geom_friction_mut(model);

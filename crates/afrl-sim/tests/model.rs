@@ -126,10 +126,10 @@ fn solver_settings_reach_the_model_and_default_to_mujocos() {
     assert_eq!((f.iterations, f.ls_iterations, f.tolerance), (7, 9, 1e-6));
 }
 
-/// Steps the G1 on `ground` for `steps` physics steps with PD targets that jump at random every 4
-/// steps and a reset whenever the pelvis falls below 0.45 m, so that soles, legs and trunk all
-/// touch the ground. Returns the bits of qpos and qvel after every step and the number of steps
-/// that had contacts.
+/// Steps the G1 of the MJCF `xml` for `steps` physics steps with PD targets that jump at random
+/// every 4 steps and a reset whenever the pelvis falls below 0.45 m, so that it lands, stumbles
+/// and falls again and again. Returns the bits of qpos and qvel after every step and the number
+/// of steps that had contacts.
 fn kicked_trajectory(xml: &str, steps: usize) -> (Vec<u64>, usize) {
     let mut d = mj::Data::new(mj::compile(xml).unwrap().into());
     let (qadr, vadr) = joint_addr(&d);
@@ -200,15 +200,13 @@ fn floor_pairs_give_the_broad_phases_contacts_to_the_bit() {
     let paired = mj::compile(&g1_mjcf(&ModelOptions::default())).unwrap();
     let mv = mj::ModelView(&paired);
     assert_eq!(paired.ffi().npair as usize, collision_geoms().len());
-    assert!(paired.geom_contype().iter().chain(paired.geom_conaffinity()).all(|&c| c == 0), "a geom would enter the broad phase");
-    // Every geom that can touch anything is in a pair: the robot's non-visual geoms.
-    let touching = (0..mv.geom_type().len()).filter(|&g| mv.geom_bodyid()[g] != 0 && paired.geom_group()[g] == 0).count();
-    assert_eq!(touching, collision_geoms().len());
+    let robot_geoms: Vec<usize> = (0..mv.geom_type().len()).filter(|&g| mv.geom_bodyid()[g] != 0).collect();
+    assert!(robot_geoms.iter().all(|&g| paired.geom_contype()[g] == 0 && paired.geom_conaffinity()[g] == 0), "a robot geom would enter the broad phase");
+    // Every robot geom that can touch anything is in a pair: the non-visual ones.
+    assert_eq!(robot_geoms.iter().filter(|&&g| paired.geom_group()[g] == 0).count(), collision_geoms().len());
 
     let (assets, floor) = afrl_sim::ground::Ground::plane().mjcf(1.0);
-    let swept_floor = floor.replace(r#"contype="0" conaffinity="0""#, r#"contype="1" conaffinity="2""#);
-    assert_ne!(swept_floor, floor);
-    let swept = g1_mjcf_with_ground(&ModelOptions::default(), &assets, &swept_floor, None);
+    let swept = g1_mjcf_with_ground(&ModelOptions::default(), &assets, &floor, None);
     let (with_pairs, touching) = kicked_trajectory(&g1_mjcf(&ModelOptions::default()), 3000);
     let (with_broad_phase, _) = kicked_trajectory(&swept, 3000);
     assert!(touching > 1500, "only {touching} steps with contacts");
