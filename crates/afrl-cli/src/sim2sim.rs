@@ -584,17 +584,8 @@ mod tests {
         let top = terrain.steps as f64 * terrain.rise;
         let x = terrain.first_riser_x + terrain.steps as f64 * terrain.tread + 0.5;
         assert!((terrain.height_at(x) - top).abs() < 1e-9, "x = {x} is on the top landing");
+        let afrl_sim::robot::Layout { qadr, vadr, .. } = afrl_sim::robot::Layout::new(&model, 1.0).unwrap();
         let mut d = afrl_sim::mj::Data::new(model.into());
-        let (qadr, vadr): (Vec<usize>, Vec<usize>) = {
-            let m = d.model();
-            afrl_sim::model::JOINT_NAMES
-                .iter()
-                .map(|n| {
-                    let j = afrl_sim::mj::name2id(m, afrl_sim::mj::OBJ_JOINT, n).unwrap();
-                    (m.jnt_qposadr()[j] as usize, m.jnt_dofadr()[j] as usize)
-                })
-                .unzip()
-        };
         {
             let mut w = afrl_sim::mj::view_mut(&mut d);
             w.qpos()[0] = x;

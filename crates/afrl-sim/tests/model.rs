@@ -193,8 +193,8 @@ fn island_discovery_is_off_and_changes_no_number() {
 }
 
 /// On the plane the robot's geoms meet the floor through explicit contact pairs, one per geom,
-/// and MuJoCo's broad phase has nothing to sweep; the physics is the same to the bit as with the
-/// broad phase finding the same contacts.
+/// and MuJoCo's broad phase has no robot body to sweep; the physics is the same to the bit as
+/// with the broad phase finding the same contacts.
 #[test]
 fn floor_pairs_give_the_broad_phases_contacts_to_the_bit() {
     let paired = mj::compile(&g1_mjcf(&ModelOptions::default())).unwrap();
