@@ -22,6 +22,10 @@ pub struct BenchLearnerArgs {
     /// of whole rollouts with resets, as afrl did before session 15.
     #[arg(long)]
     padded: bool,
+    /// Arithmetic of the update's backward products (`ppo.backward_precision`): f32, bf16 inputs
+    /// with f32 sums (on AMX tiles where the CPU has them).
+    #[arg(long, default_value = "f32", value_parser = ["f32", "bf16"])]
+    backward_precision: String,
     #[arg(long)]
     json: bool,
 }
@@ -36,14 +40,18 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
     // The default G1 observation (no height scan), as the benchmark's sizes are.
     let symmetry = sym.map(|s| (s, crate::g1_task::mirror_maps(&afrl_sim::EnvConfig::default())));
     let dims = afrl_ppo::params::Dims { num_obs: afrl_sim::NUM_OBS, num_critic_obs: afrl_sim::NUM_CRITIC_OBS, num_actions: afrl_sim::NUM_ACTIONS };
-    let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded };
+    let backward_precision = match a.backward_precision.as_str() {
+        "bf16" => afrl_ppo::MatmulPrecision::Bf16,
+        _ => afrl_ppo::MatmulPrecision::F32,
+    };
+    let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded, backward_precision };
     let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, opts))?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         println!(
-            "{} robots x {} steps, {} threads, symmetry {:?}, episodes of ~{} steps, {} ({} sequences per epoch): PPO update {:.3} s (first {:.3} s), policy inference {:.3} s per iteration",
-            r.robots, r.steps, r.threads, r.symmetry, r.episode_steps, if r.padded { "padded segments" } else { "whole rollouts" }, r.sequences_per_epoch,
+            "{} robots x {} steps, {} threads, symmetry {:?}, {:?} backward products{}, episodes of ~{} steps, {} ({} sequences per epoch): PPO update {:.3} s (first {:.3} s), policy inference {:.3} s per iteration",
+            r.robots, r.steps, r.threads, r.symmetry, r.backward_precision, if r.amx { " on AMX" } else { "" }, r.episode_steps, if r.padded { "padded segments" } else { "whole rollouts" }, r.sequences_per_epoch,
             r.update_seconds, r.first_update_seconds, r.inference_seconds_per_iteration
         );
     }

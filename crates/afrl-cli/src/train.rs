@@ -324,6 +324,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
             "policy": run.policy(),
             "checkpoint": run.checkpoint(saved_at),
             "processes": k,
+            "backward_precision": learner.spec.backward_matmul,
         });
         println!("{summary}");
     }

@@ -8,7 +8,7 @@ use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
 use serde::Serialize;
 
-use crate::config::{PpoConfig, Symmetry};
+use crate::config::{MatmulPrecision, PpoConfig, Symmetry};
 use crate::mirror::MirrorMaps;
 use crate::inference::{net_step, Memory};
 use crate::linalg::join_halves;
@@ -30,6 +30,9 @@ pub struct BenchResult {
     /// The update ran on rsl_rl's padded segments (`Storage::padded_batch`) instead of whole
     /// rollouts with resets.
     pub padded: bool,
+    /// `ppo.backward_precision` of the update, and whether its bf16 products ran on AMX tiles.
+    pub backward_precision: MatmulPrecision,
+    pub amx: bool,
     /// Recurrent sequences in one epoch's mini-batches (robots, or robots plus their episode
     /// starts inside the rollout when padded; twice that with the twins).
     pub sequences_per_epoch: usize,
@@ -55,11 +58,13 @@ pub struct BenchOptions {
     pub episode_steps: f64,
     /// Mini-batches as rsl_rl's padded segments instead of whole rollouts.
     pub padded: bool,
+    /// `ppo.backward_precision` of the update.
+    pub backward_precision: MatmulPrecision,
 }
 
 impl Default for BenchOptions {
     fn default() -> Self {
-        Self { symmetry: None, episode_steps: 500.0, padded: false }
+        Self { symmetry: None, episode_steps: 500.0, padded: false, backward_precision: MatmulPrecision::F32 }
     }
 }
 
@@ -75,7 +80,7 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
     }
     let symmetry = opts.symmetry;
     let sym = symmetry.as_ref().map_or(Symmetry::None, |(s, _)| *s);
-    let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, ..PpoConfig::default() };
+    let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, backward_precision: opts.backward_precision, ..PpoConfig::default() };
     let mut l = Learner::new(cfg, dims, num_envs)?;
     let mut rng = Pcg64::seed_from_u64(7);
     let (spec, p) = (&l.spec, &l.params);
@@ -149,6 +154,8 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
         symmetry: sym,
         episode_steps: opts.episode_steps,
         padded: opts.padded,
+        backward_precision: opts.backward_precision,
+        amx: opts.backward_precision == MatmulPrecision::Bf16 && crate::bf16::amx_available(),
         sequences_per_epoch,
         update_seconds: times[1],
         first_update_seconds: times[0],

@@ -33,6 +33,22 @@ pub enum Symmetry {
     MirrorLoss,
 }
 
+/// Arithmetic of matrix products (`PpoConfig::backward_precision`: the backward pass of the fused
+/// CPU networks in the update). Rollouts, evaluation, exported policies and every forward pass
+/// run in f32.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MatmulPrecision {
+    /// f32 inputs and sums.
+    #[default]
+    F32,
+    /// Inputs rounded to bf16, exact products, f32 sums, as PyTorch's bf16 autocast does: on
+    /// Intel AMX where the CPU has it, else the same rounding before the f32 kernel (slower
+    /// than f32 there; it reproduces a bf16 run's arithmetic on another machine). Faster
+    /// updates, but slower learning in the G1 runs measured so far (`docs/learner.md`).
+    Bf16,
+}
+
 /// Learning-rate schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -97,6 +113,9 @@ pub struct PpoConfig {
     pub symmetry: Symmetry,
     /// Weight of the mirror loss (`symmetry = "mirror-loss"` only).
     pub mirror_loss_coef: f32,
+    /// Arithmetic of the matrix products in the update's backward pass (the gradients); the
+    /// forward, and with it every loss, ratio and KL, stays f32 (`docs/learner.md`).
+    pub backward_precision: MatmulPrecision,
 }
 
 impl Default for PpoConfig {
@@ -121,6 +140,7 @@ impl Default for PpoConfig {
             policy: PolicyConfig::default(),
             symmetry: Symmetry::None,
             mirror_loss_coef: 1.0,
+            backward_precision: MatmulPrecision::F32,
         }
     }
 }

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::kernels::{add_rows, elu_backward, elu_inplace};
-use crate::linalg::{add_at_b, give, matmul, take};
+use crate::linalg::{add_at_b, give, matmul, product, take};
 use crate::lstm::{self, LstmTape};
 use crate::params::{ModelSpec, NetSpec};
 
@@ -67,7 +67,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
             (0, None) => x,
             _ => &tape.acts[k - 1],
         };
-        add_at_b(&mut grads[off(lin.weight)], &dy, input, rows, lin.output, lin.input);
+        add_at_b(spec.backward_matmul, &mut grads[off(lin.weight)], &dy, input, rows, lin.output, lin.input);
         let partial: Vec<Vec<f32>> = dy
             .par_chunks(lin.output * 1024)
             .map(|blk| {
@@ -84,7 +84,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], net: &NetSpec, tape: &NetTape, x: &
             break;
         }
         let mut dx = take(rows * lin.input);
-        matmul(&mut dx, &dy, spec.slice(p, lin.weight), rows, lin.output, lin.input, false, false, false);
+        product(spec.backward_matmul, &mut dx, &dy, spec.slice(p, lin.weight), rows, lin.output, lin.input, false, false, false);
         if k > 0 {
             dx.par_chunks_mut(4096).zip(input.par_chunks(4096)).for_each(|(d, a)| elu_backward(d, a));
         }

@@ -16,6 +16,7 @@
 //! - [`envs`]: a tiny vectorised control task used to prove learning.
 
 pub mod bench;
+mod bf16;
 pub mod checkpoint;
 pub mod collective;
 pub mod config;
@@ -34,7 +35,8 @@ pub mod storage;
 
 pub use bench::{bench_learner, BenchOptions, BenchResult};
 pub use collective::{Collective, Solo};
-pub use config::{Arch, PolicyConfig, PpoConfig, Schedule, Symmetry};
+pub use bf16::amx_available;
+pub use config::{Arch, MatmulPrecision, PolicyConfig, PpoConfig, Schedule, Symmetry};
 pub use mirror::{MirrorMaps, SignedMap};
 pub use params::{Dims, ModelSpec};
 pub use runner::{IterationStats, Learner, Observations, StepResult, VecEnv};

@@ -30,12 +30,61 @@ pub fn matmul(dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usiz
     }
 }
 
+/// `matmul` in the given arithmetic (`MatmulPrecision`).
+#[allow(clippy::too_many_arguments)]
+pub fn product(prec: MatmulPrecision, dst: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize, ta: bool, tb: bool, accumulate: bool) {
+    match prec {
+        MatmulPrecision::Bf16 => crate::bf16::matmul_bf16(dst, a, b, m, k, n, ta, tb, accumulate),
+        _ => matmul(dst, a, b, m, k, n, ta, tb, accumulate),
+    }
+}
+
+/// A weight matrix `op(b)` (`[k×n]`, or `b` as `[n×k]` with `tb`) that is the right operand of
+/// many products (every step of an LSTM), prepared once for the arithmetic.
+pub enum Weight<'a> {
+    F32 { b: &'a [f32], k: usize, n: usize, tb: bool },
+    /// bf16 without AMX: a rounded copy for the f32 kernel.
+    Rounded { b: Vec<f32>, k: usize, n: usize, tb: bool },
+    Tiles(crate::bf16::RightOperand),
+}
+
+impl<'a> Weight<'a> {
+    pub fn new(prec: MatmulPrecision, b: &'a [f32], k: usize, n: usize, tb: bool) -> Self {
+        match prec {
+            MatmulPrecision::Bf16 if crate::bf16::amx_available() => Weight::Tiles(crate::bf16::RightOperand::pack(b, k, n, tb)),
+            MatmulPrecision::Bf16 => Weight::Rounded { b: crate::bf16::rounded(&b[..k * n]), k, n, tb },
+            _ => Weight::F32 { b, k, n, tb },
+        }
+    }
+
+    /// `dst[m×n] (+)= a[m×k] · op(b)`.
+    pub fn mul(&self, dst: &mut [f32], a: &[f32], m: usize, accumulate: bool) {
+        match self {
+            Weight::F32 { b, k, n, tb } => matmul(dst, a, b, m, *k, *n, false, *tb, accumulate),
+            Weight::Rounded { b, k, n, tb } => {
+                let ra = crate::bf16::rounded(&a[..m * k]);
+                matmul(dst, &ra, b, m, *k, *n, false, *tb, accumulate);
+                give(ra);
+            }
+            Weight::Tiles(t) => t.mul(dst, a, m, false, accumulate),
+        }
+    }
+}
+
+impl Drop for Weight<'_> {
+    fn drop(&mut self) {
+        if let Weight::Rounded { b, .. } = self {
+            give(std::mem::take(b));
+        }
+    }
+}
+
 /// `dst[m×n] += aᵀ·b` for row-major `a: [rows×m]`, `b: [rows×n]` (weight gradients), computed
 /// as `(bᵀ·a)ᵀ`: with the long reduction over `rows`, gemm streams a row-major right operand
 /// much faster than a transposed left one (~1.5× here).
-pub fn add_at_b(dst: &mut [f32], a: &[f32], b: &[f32], rows: usize, m: usize, n: usize) {
+pub fn add_at_b(prec: MatmulPrecision, dst: &mut [f32], a: &[f32], b: &[f32], rows: usize, m: usize, n: usize) {
     let mut t = take(n * m);
-    matmul(&mut t, b, a, n, rows, m, true, false, false);
+    product(prec, &mut t, b, a, n, rows, m, true, false, false);
     for r in 0..m {
         for c in 0..n {
             dst[r * n + c] += t[c * m + r];
@@ -62,6 +111,8 @@ pub fn concat_columns(a: &[f32], a_w: usize, b: &[f32], b_w: usize) -> Vec<f32> 
 }
 
 use std::sync::Mutex;
+
+use crate::config::MatmulPrecision;
 
 /// Recycled large buffers. A PPO update allocates the same ~100 MB of activations for every
 /// mini-batch; fresh allocations come back as new pages from the kernel, and the page faults
@@ -137,12 +188,12 @@ mod tests {
         let (rows, inp, hd, g4) = (3000usize, 47usize, 64usize, 256usize);
         let (dg, x, h) = (r(rows * g4, 1), r(rows * inp, 2), r(rows * hd, 3));
         let (mut gih, mut ghh) = (vec![0.0f32; g4 * inp], vec![0.0f32; g4 * hd]);
-        add_at_b(&mut gih, &dg, &x, rows, g4, inp);
-        add_at_b(&mut ghh, &dg, &h, rows, g4, hd);
+        add_at_b(MatmulPrecision::F32, &mut gih, &dg, &x, rows, g4, inp);
+        add_at_b(MatmulPrecision::F32, &mut ghh, &dg, &h, rows, g4, hd);
         let w = inp + hd;
         let xh = concat_columns(&x, inp, &h, hd);
         let mut merged = vec![0.0f32; g4 * w];
-        add_at_b(&mut merged, &dg, &xh, rows, g4, w);
+        add_at_b(MatmulPrecision::F32, &mut merged, &dg, &xh, rows, g4, w);
         for rr in 0..g4 {
             for c in 0..w {
                 let sep = if c < inp { gih[rr * inp + c] } else { ghh[rr * hd + c - inp] };

@@ -3,12 +3,15 @@
 //!
 //! Expressed as burn ops, one LSTM step is ~12 element-wise kernels forward and ~25 backward,
 //! each a full pass over memory; here a step is one matrix product plus one fused loop, and the
-//! weight gradients of all steps are two large products after the loop.
+//! weight gradients of all steps are one large product after the loop (or, with the backward's
+//! products on AMX tiles, one product per step inside it).
 
 use rayon::prelude::*;
 
+use crate::bf16::matmul_bf16;
+use crate::config::MatmulPrecision;
 use crate::kernels::{cell_backward, cell_forward};
-use crate::linalg::{add_at_b, concat_columns, give, matmul, take, take_zeroed};
+use crate::linalg::{add_at_b, concat_columns, give, matmul, take, take_zeroed, Weight};
 use crate::params::{LstmSpec, ModelSpec};
 
 /// Rows per parallel task of the element-wise cell loops.
@@ -33,6 +36,11 @@ pub struct LstmTape {
     pub gates: Vec<f32>,
     /// tanh of the cell state per step, `T·n·hidden`.
     pub tanh_c: Vec<f32>,
+}
+
+/// The backward's products on AMX tiles: bf16 asked for and the CPU has them.
+fn on_tiles(spec: &ModelSpec) -> bool {
+    spec.backward_matmul == MatmulPrecision::Bf16 && crate::bf16::amx_available()
 }
 
 impl LstmTape {
@@ -116,9 +124,12 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     let (t_len, n, hd) = (tape.t_len, tape.n, tape.hidden);
     let g4 = 4 * hd;
     let nh = n * hd;
-    let w_hh = spec.slice(p, l.w_hh);
-    // dL/d(pre-activation gates) of every step
-    let mut dg = take(t_len * n * g4);
+    let prec = spec.backward_matmul;
+    let w_hh = Weight::new(prec, spec.slice(p, l.w_hh), g4, hd, false);
+    let tiles = on_tiles(spec);
+    // dL/d(pre-activation gates): of every step for the products after the loop, or, on tiles,
+    // of the current step only (its products run inside the loop).
+    let mut dg = take(if tiles { n * g4 } else { t_len * n * g4 });
     let mut dh_next = take_zeroed(nh);
     let mut dc_next = take_zeroed(nh);
     // Column sums of each step's dg, per block of ROWS rows, summed in order at the end (the
@@ -126,11 +137,18 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     // and in fixed blocks, so the result does not depend on rayon's work stealing.
     let blocks = n.div_ceil(ROWS);
     let mut partial = take_zeroed(t_len * blocks * g4);
+    // On tiles the weight gradients are summed step by step, Σ_t [x_t | 0 | h_{t-1}]ᵀ · dg_t, while
+    // dg_t is in cache: `step_in` holds the step's inputs (the input padded to a whole tile
+    // slice, then the state), `step_grads` the sum, `[width × 4·hidden]`.
+    let x_width = l.input.div_ceil(32) * 32;
+    let width = x_width + hd;
+    let mut step_in = tiles.then(|| take_zeroed(n * width));
+    let mut step_grads = tiles.then(|| take_zeroed(width * g4));
     for t in (0..t_len).rev() {
         let a = &tape.gates[t * n * g4..(t + 1) * n * g4];
         let c_prev = &tape.c[t * nh..(t + 1) * nh];
         let tc = &tape.tanh_c[t * nh..(t + 1) * nh];
-        let dgt = &mut dg[t * n * g4..(t + 1) * n * g4];
+        let dgt = if tiles { &mut dg[..] } else { &mut dg[t * n * g4..(t + 1) * n * g4] };
         let d_out_t = &d_out[t * nh..(t + 1) * nh];
         dgt.par_chunks_mut(ROWS * g4)
             .zip(dc_next.par_chunks_mut(ROWS * hd))
@@ -139,7 +157,17 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
             .zip(partial[t * blocks * g4..(t + 1) * blocks * g4].par_chunks_mut(g4))
             .for_each(|((((dg, dc), (a, cp)), (tc, (d_out, dh_next))), sum)| cell_backward(a, cp, tc, d_out, dh_next, dc, dg, sum, hd));
         if t > 0 {
-            matmul(&mut dh_next, dgt, w_hh, n, g4, hd, false, false, false);
+            w_hh.mul(&mut dh_next, dgt, n, false);
+        }
+        if let (Some(rows), Some(tw)) = (step_in.as_mut(), step_grads.as_mut()) {
+            let (x_t, h_t) = (&x[t * n * l.input..(t + 1) * n * l.input], &tape.h[t * nh..(t + 1) * nh]);
+            rows.par_chunks_mut(width * ROWS).zip(x_t.par_chunks(l.input * ROWS).zip(h_t.par_chunks(hd * ROWS))).for_each(|(d, (x, h))| {
+                for (d, (x, h)) in d.chunks_exact_mut(width).zip(x.chunks_exact(l.input).zip(h.chunks_exact(hd))) {
+                    d[..l.input].copy_from_slice(x);
+                    d[x_width..].copy_from_slice(h);
+                }
+            });
+            matmul_bf16(tw, rows, dgt, width, n, g4, true, false, true);
         }
         // A state zeroed at the start of an episode passes no gradient back to the step before.
         if let Some(r) = resets_at(&tape.resets, t, n) {
@@ -151,6 +179,21 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     }
     let rows = t_len * n;
     let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
+    let (gih, ghh) = (off(l.w_ih), off(l.w_hh));
+    if let (Some(rows), Some(tw)) = (step_in, step_grads) {
+        let inp = l.input;
+        for r in 0..g4 {
+            for f in 0..inp {
+                grads[gih.start + r * inp + f] += tw[f * g4 + r];
+            }
+            for q in 0..hd {
+                grads[ghh.start + r * hd + q] += tw[(x_width + q) * g4 + r];
+            }
+        }
+        give(tw);
+        give(rows);
+        return finish_bias(spec, l, partial, g4, grads, [dg, dh_next, dc_next]);
+    }
     // Both weight gradients from one product, dgᵀ·[x | h]: its (input + hidden)-wide operand
     // fills gemm's 64-row blocks better than a 47- and a 64-wide one do apart, and dg is
     // streamed once instead of twice (`benchmarks.md`, session 16), which pays for the copy.
@@ -158,14 +201,19 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     assert_eq!(x.len(), rows * inp, "lstm backward: x holds {} floats for {rows} rows of {inp}", x.len());
     let xh = concat_columns(x, inp, &tape.h[..rows * hd], hd);
     let mut gw = take_zeroed(g4 * w);
-    add_at_b(&mut gw, &dg, &xh, rows, g4, w);
-    let (gih, ghh) = (off(l.w_ih), off(l.w_hh));
+    add_at_b(prec, &mut gw, &dg, &xh, rows, g4, w);
     for (r, row) in gw.chunks_exact(w).enumerate() {
         grads[gih.start + r * inp..gih.start + (r + 1) * inp].iter_mut().zip(&row[..inp]).for_each(|(g, d)| *g += d);
         grads[ghh.start + r * hd..ghh.start + (r + 1) * hd].iter_mut().zip(&row[inp..]).for_each(|(g, d)| *g += d);
     }
     give(xh);
     give(gw);
+    finish_bias(spec, l, partial, g4, grads, [dg, dh_next, dc_next]);
+}
+
+/// Adds the bias gradients (the block sums of dg, in order) and returns the backward's buffers.
+fn finish_bias(spec: &ModelSpec, l: &LstmSpec, partial: Vec<f32>, g4: usize, grads: &mut [f32], buffers: [Vec<f32>; 3]) {
+    let off = |i: usize| spec.params[i].offset..spec.params[i].offset + spec.params[i].len;
     let mut db = vec![0.0f32; g4];
     for s in partial.chunks_exact(g4) {
         db.iter_mut().zip(s).for_each(|(a, b)| *a += b);
@@ -173,9 +221,10 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     for idx in [l.b_ih, l.b_hh] {
         grads[off(idx)].iter_mut().zip(&db).for_each(|(g, d)| *g += d);
     }
-    for v in [dg, dh_next, dc_next, partial] {
+    for v in buffers {
         give(v);
     }
+    give(partial);
 }
 
 impl Drop for LstmTape {

@@ -5,7 +5,7 @@
 
 use rand::Rng;
 
-use crate::config::{Arch, PolicyConfig};
+use crate::config::{Arch, MatmulPrecision, PolicyConfig};
 use crate::PpoError;
 
 /// Sizes the environment fixes.
@@ -72,6 +72,9 @@ pub struct ModelSpec {
     pub std: usize,
     pub init_noise_std: f32,
     pub total: usize,
+    /// Arithmetic of the fused networks' backward products in the update
+    /// (`PpoConfig::backward_precision`); their forward is always f32.
+    pub backward_matmul: MatmulPrecision,
 }
 
 struct Builder {
@@ -124,7 +127,7 @@ impl ModelSpec {
         let actor = b.net("memory", "actor", dims.num_obs, dims.num_actions, rnn, &policy.actor_hidden_dims);
         let critic = b.net("memory_c", "critic", dims.num_critic_obs, 1, rnn, &policy.critic_hidden_dims);
         let std = b.add("std".into(), vec![dims.num_actions]);
-        Ok(Self { dims, arch: policy.arch, params: b.params, actor, critic, std, init_noise_std: policy.init_noise_std, total: b.total })
+        Ok(Self { dims, arch: policy.arch, params: b.params, actor, critic, std, init_noise_std: policy.init_noise_std, total: b.total, backward_matmul: MatmulPrecision::F32 })
     }
 
     pub fn index_of(&self, name: &str) -> Option<usize> {

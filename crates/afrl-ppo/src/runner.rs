@@ -136,7 +136,8 @@ fn rank_stream(seed: u64, rank: usize) -> Pcg64 {
 impl Learner {
     pub fn new(cfg: PpoConfig, dims: Dims, num_envs: usize) -> Result<Self, PpoError> {
         cfg.validate_for(num_envs)?;
-        let spec = ModelSpec::new(dims, &cfg.policy)?;
+        let mut spec = ModelSpec::new(dims, &cfg.policy)?;
+        spec.backward_matmul = cfg.backward_precision;
         let mut rng = Pcg64::seed_from_u64(cfg.seed);
         let params = spec.init(&mut rng);
         let storage = Storage::new(cfg.num_steps_per_env, num_envs, dims.num_obs, dims.num_critic_obs, dims.num_actions);

@@ -252,3 +252,51 @@ fn rollouts_with_resets_equal_padded_segments() {
         }
     }
 }
+
+/// `backward_precision = "bf16"` (AMX tiles where the CPU has them, else rounded inputs on the
+/// f32 kernel) leaves the forward in f32, so the losses and means are the f32 ones to the bit,
+/// and gives the f32 gradients to bf16's precision, with episode resets inside the rollouts and
+/// the twins' mirrored half. A wrong index in the tiled backward (the padded step inputs, the
+/// per-step weight gradients) is off by the size of the gradient itself, not by a few parts in
+/// a thousand.
+#[test]
+fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() {
+    eprintln!("AMX tiles: {}", afrl_ppo::amx_available());
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let f32_spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let mut bf16_spec = f32_spec.clone();
+    bf16_spec.backward_matmul = afrl_ppo::MatmulPrecision::Bf16;
+    let mut rng = Pcg64::seed_from_u64(33);
+    let params = f32_spec.init(&mut rng);
+    let (steps, envs) = (24, 96);
+    let mut storage = filled_storage(&f32_spec, &params, steps, envs, 9);
+    use rand::Rng;
+    for d in storage.dones.iter_mut() {
+        *d = rng.random_bool(0.03);
+    }
+    let last: Vec<f32> = (0..envs).map(|e| e as f32 * 0.01).collect();
+    storage.compute_returns(&last, 0.99, 0.95);
+    let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 3 == 0 { -1.0 } else { 1.0 }).collect() };
+    let twins = storage.with_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+    let mb = twins.recurrent_batch(0..2 * envs);
+    let cfg = PpoConfig::default();
+    let ad = Device::flex().autodiff();
+    let run = |spec: &ModelSpec| {
+        let g = Graph::with_lstm(spec, &params, &ad, true, LstmImpl::Fused);
+        let l = ppo_loss(&g, spec, &mb, &cfg);
+        (l.surrogate, l.value, l.mu.clone(), g.gradients(spec, &l.total))
+    };
+    let (s1, v1, mu1, g1) = run(&f32_spec);
+    let (s2, v2, mu2, g2) = run(&bf16_spec);
+    assert!(s1 == s2 && v1 == v2, "losses {s1} {v1} against bf16 {s2} {v2}");
+    assert!(mu1 == mu2, "the forward's means changed");
+    for p in &f32_spec.params {
+        let (a, b) = (&g1[p.offset..p.offset + p.len], &g2[p.offset..p.offset + p.len]);
+        let norm = a.iter().map(|x| x * x).sum::<f32>().sqrt();
+        let gap = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt();
+        if norm > 0.0 {
+            assert!(gap <= 5e-2 * norm, "{}: gradient differs by {gap:.3e} against its norm {norm:.3e}", p.name);
+        }
+        eprintln!("{}: relative gap {:.2e}", p.name, gap / norm.max(1e-30));
+    }
+}
