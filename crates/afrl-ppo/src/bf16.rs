@@ -5,8 +5,9 @@
 //! bf16 multiply-accumulate rate is many times the AVX-512 f32 rate; the inputs are rounded to
 //! bf16 (round to nearest even), every product of two bf16 numbers is exact in f32, and the sums
 //! are f32. Elsewhere the same rounding is applied to copies of the inputs and the product runs on
-//! the f32 kernel, so a config means the same arithmetic precision on every machine (the order of
-//! the f32 sums, as always between kernels, differs).
+//! the f32 kernel, so a config means the same arithmetic precision on every machine. What
+//! differs: the order of the f32 sums (as always between kernels), and the tiles flush denormals
+//! (below 1.2e-38) to zero.
 //!
 //! Layouts. AMX multiplies a tile of 16 rows × 32 bf16 of the left operand by a tile of the right
 //! operand in "VNNI" order (16 rows of 16 column-pairs: row `p` holds `k = 2p, 2p + 1` of every
@@ -103,9 +104,11 @@ pub struct RightOperand {
 }
 
 impl RightOperand {
-    /// `op(b)` (`[k×n]`, or `b` as `[n×k]` with `tb`) in VNNI tiles. Only for AMX.
+    /// `op(b)` (`[k×n]`, or `b` as `[n×k]` with `tb`) in VNNI tiles. Only where `amx_available`.
     pub fn pack(b: &[f32], k: usize, n: usize, tb: bool) -> Self {
         assert!(b.len() >= k * n, "RightOperand: buffer too small");
+        // The packers' AVX-512 BF16 instructions exist wherever AMX does.
+        assert!(amx_available(), "AMX tiles used on a CPU or kernel without them");
         Self { words: pack_right(b, k, n, tb), k, n }
     }
 
@@ -115,6 +118,12 @@ impl RightOperand {
         assert!(dst.len() >= m * n && a.len() >= m * k, "RightOperand::mul: buffer too small");
         assert!(amx_available(), "AMX tiles used on a CPU or kernel without them");
         if m == 0 || n == 0 {
+            return;
+        }
+        if k == 0 {
+            if !accumulate {
+                dst[..m * n].fill(0.0);
+            }
             return;
         }
         let (kb, mtiles, ntiles) = (pad(k, TK) / TK, pad(m, BLOCK) / TR, pad(n, BLOCK) / TR);
@@ -348,7 +357,9 @@ fn pack_right(b: &[f32], k: usize, n: usize, tb: bool) -> Vec<u32> {
 }
 
 /// AVX-512 packing (every CPU with AMX has AVX-512 BF16): rounding by `vcvtne2ps2bf16`, which
-/// rounds to nearest even as `round_bits` does.
+/// rounds to nearest even as `round_bits` does (except that it flushes denormals, below
+/// 1.2e-38, to zero, as the tiles do with their inputs).
+#[cfg(target_arch = "x86_64")]
 mod simd {
     use std::arch::x86_64::*;
     use std::mem::transmute;
@@ -408,14 +419,46 @@ impl TileConfig {
     }
 
     /// SAFETY: the tile state must be granted (`amx_available`).
+    #[cfg(target_arch = "x86_64")]
     unsafe fn load(&mut self) {
         std::arch::asm!("ldtilecfg [{0}]", in(reg) self.0.as_ptr(), options(nostack));
     }
 }
 
 /// SAFETY: after `TileConfig::load` on this thread.
+#[cfg(target_arch = "x86_64")]
 unsafe fn release() {
     std::arch::asm!("tilerelease", options(nostack, nomem));
+}
+
+/// Elsewhere there are no tiles: `amx_available` is false, so nothing below is reached.
+#[cfg(not(target_arch = "x86_64"))]
+mod simd {
+    pub unsafe fn words_of_32(_: *const f32, _: *mut u32) {
+        unreachable!("AMX packing called off x86_64")
+    }
+    pub unsafe fn store_pair_words(_: *const f32, _: *const f32, _: *mut u32) {
+        unreachable!("AMX packing called off x86_64")
+    }
+    pub unsafe fn transposed_tile(_: *const f32, _: usize, _: *mut u32) {
+        unreachable!("AMX packing called off x86_64")
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl TileConfig {
+    unsafe fn load(&mut self) {
+        unreachable!("AMX tiles used off x86_64")
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn release() {}
+
+#[cfg(not(target_arch = "x86_64"))]
+#[allow(clippy::too_many_arguments)]
+unsafe fn block(_: *const u32, _: usize, _: *const u32, _: usize, _: usize, _: *mut f32, _: usize, _: bool) {
+    unreachable!("AMX tiles used off x86_64")
 }
 
 /// The 32 × 32 output block at `c` (rows `ldc` floats apart) plus (`load`) or set to the
@@ -423,6 +466,7 @@ unsafe fn release() {
 /// `a_step` words on; `b` likewise for two right tiles.
 ///
 /// SAFETY: tiles configured; every tile addressed lies in its buffer; the block lies in `c`'s.
+#[cfg(target_arch = "x86_64")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn block(a: *const u32, a_step: usize, b: *const u32, b_step: usize, kb: usize, c: *mut f32, ldc: usize, load: bool) {
     use std::arch::asm;

@@ -142,6 +142,7 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     // slice, then the state), `step_grads` the sum, `[width × 4·hidden]`.
     let x_width = l.input.div_ceil(32) * 32;
     let width = x_width + hd;
+    assert_eq!(x.len(), t_len * n * l.input, "lstm backward: x holds {} floats for {} rows of {}", x.len(), t_len * n, l.input);
     let mut step_in = tiles.then(|| take_zeroed(n * width));
     let mut step_grads = tiles.then(|| take_zeroed(width * g4));
     for t in (0..t_len).rev() {
