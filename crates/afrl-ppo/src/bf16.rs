@@ -107,6 +107,7 @@ impl RightOperand {
     /// `op(b)` (`[k×n]`, or `b` as `[n×k]` with `tb`) in VNNI tiles. Only where `amx_available`.
     pub fn pack(b: &[f32], k: usize, n: usize, tb: bool) -> Self {
         assert!(b.len() >= k * n, "RightOperand: buffer too small");
+        assert!(k > 0 && n > 0, "RightOperand: an empty {k} × {n} operand");
         // The packers' AVX-512 BF16 instructions exist wherever AMX does.
         assert!(amx_available(), "AMX tiles used on a CPU or kernel without them");
         Self { words: pack_right(b, k, n, tb), k, n }
@@ -118,12 +119,6 @@ impl RightOperand {
         assert!(dst.len() >= m * n && a.len() >= m * k, "RightOperand::mul: buffer too small");
         assert!(amx_available(), "AMX tiles used on a CPU or kernel without them");
         if m == 0 || n == 0 {
-            return;
-        }
-        if k == 0 {
-            if !accumulate {
-                dst[..m * n].fill(0.0);
-            }
             return;
         }
         let (kb, mtiles, ntiles) = (pad(k, TK) / TK, pad(m, BLOCK) / TR, pad(n, BLOCK) / TR);
