@@ -19,7 +19,7 @@ use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
-use crate::linalg::{give, matmul, take};
+use crate::linalg::{give, matmul, take, Pool};
 
 /// Tile rows.
 const TR: usize = 16;
@@ -133,12 +133,12 @@ impl RightOperand {
                 p[..n].copy_from_slice(d);
             }
         }
-        let (c, ldc) = if aligned { (F32s(dst.as_mut_ptr()), n) } else { (F32s(padded.as_mut_ptr()), np) };
+        let (c, ldc) = if aligned { (Shared(dst.as_mut_ptr()), n) } else { (Shared(padded.as_mut_ptr()), np) };
         // Blocks in the order that reuses the larger operand's tiles in the inner loop.
         let (mbs, nbs) = (mp / BLOCK, np / BLOCK);
         let blocks: Vec<(usize, usize)> =
             if m >= n { (0..mbs).flat_map(|i| (0..nbs).map(move |j| (i, j))).collect() } else { (0..nbs).flat_map(|j| (0..mbs).map(move |i| (i, j))).collect() };
-        let (pa, pb) = (Words(left.as_ptr() as *mut u32), Words(self.words.as_ptr() as *mut u32));
+        let (pa, pb) = (Shared(left.as_ptr() as *mut u32), Shared(self.words.as_ptr() as *mut u32));
         let run = |group: &[(usize, usize)]| {
             let mut cfg = TileConfig::new();
             // SAFETY: amx_available() said the tile state is granted; both packs hold whole tiles
@@ -178,7 +178,7 @@ impl RightOperand {
             }
             give(padded);
         }
-        give_words(left);
+        WORDS.give(left);
     }
 }
 
@@ -186,23 +186,24 @@ impl RightOperand {
 /// a block row, and as much right).
 const KC: usize = 16;
 
-/// The output's base pointer, shared by tasks that write disjoint blocks.
+/// A buffer's base pointer, shared by tasks that write disjoint parts of it (output blocks,
+/// packed tiles).
 #[derive(Clone, Copy)]
-struct F32s(*mut f32);
-// SAFETY: every task writes blocks no other task writes.
-unsafe impl Send for F32s {}
-unsafe impl Sync for F32s {}
+struct Shared<T>(*mut T);
+// SAFETY: every task writes parts no other task writes (see `RightOperand::mul` and the packers).
+unsafe impl<T> Send for Shared<T> {}
+unsafe impl<T> Sync for Shared<T> {}
 
-impl F32s {
+impl<T> Shared<T> {
     // A method, so that closures capture the wrapper and not its raw field.
-    fn get(self) -> *mut f32 {
+    fn get(self) -> *mut T {
         self.0
     }
 }
 
 impl Drop for RightOperand {
     fn drop(&mut self) {
-        give_words(std::mem::take(&mut self.words));
+        WORDS.give(std::mem::take(&mut self.words));
     }
 }
 
@@ -238,18 +239,7 @@ const ROW_WORDS: usize = TK / 2;
 /// more than it saves).
 const PAR_PACK: usize = 1 << 16;
 
-/// A pointer to the packed words that tasks writing disjoint tiles share.
-#[derive(Clone, Copy)]
-struct Words(*mut u32);
-// SAFETY: every task writes tiles no other task writes (see the packers).
-unsafe impl Send for Words {}
-unsafe impl Sync for Words {}
-
-impl Words {
-    fn get(self) -> *mut u32 {
-        self.0
-    }
-
+impl Shared<u32> {
     /// SAFETY: `at` plus one tile lies inside the buffer, and no other task writes that tile.
     unsafe fn tile<'t>(self, at: usize) -> &'t mut [u32] {
         std::slice::from_raw_parts_mut(self.0.add(at), TILE_WORDS)
@@ -269,8 +259,8 @@ fn for_each_index(count: usize, floats: usize, f: impl Fn(usize) + Sync + Send) 
 /// of the sum side by side), rows padded to 32, zeros in the padding.
 fn pack_left(a: &[f32], m: usize, k: usize, ta: bool) -> Vec<u32> {
     let (mtiles, kb) = (pad(m, BLOCK) / TR, pad(k, TK) / TK);
-    let mut out = take_words(kb * mtiles * TILE_WORDS);
-    let words = Words(out.as_mut_ptr());
+    let mut out = WORDS.take(kb * mtiles * TILE_WORDS);
+    let words = Shared(out.as_mut_ptr());
     let at = |kk: usize, r: usize| if kk < k && r < m { if ta { a[kk * m + r] } else { a[r * k + kk] } } else { 0.0 };
     if !ta {
         // Row-tile by row-tile, reading each source row once.
@@ -325,8 +315,8 @@ fn pack_left(a: &[f32], m: usize, k: usize, ta: bool) -> Vec<u32> {
 /// `2p` and `2p + 1` of one column), columns padded to 32, zeros in the padding.
 fn pack_right(b: &[f32], k: usize, n: usize, tb: bool) -> Vec<u32> {
     let (ntiles, kb) = (pad(n, BLOCK) / TR, pad(k, TK) / TK);
-    let mut out = take_words(kb * ntiles * TILE_WORDS);
-    let words = Words(out.as_mut_ptr());
+    let mut out = WORDS.take(kb * ntiles * TILE_WORDS);
+    let words = Shared(out.as_mut_ptr());
     // op(b) at (row kk, column c)
     let at = |kk: usize, c: usize| if kk < k && c < n { if tb { b[c * k + kk] } else { b[kk * n + c] } } else { 0.0 };
     // Slice by slice of 32 rows of op(b): for `b` as `[k × n]` they lie side by side.
@@ -508,30 +498,9 @@ unsafe fn block(a: *const u32, a_step: usize, b: *const u32, b_step: usize, kb: 
     );
 }
 
-use std::sync::Mutex;
-
-/// Recycled packing buffers (the same sizes come back for every mini-batch).
-static POOL_WORDS: Mutex<Vec<Vec<u32>>> = Mutex::new(Vec::new());
-
-/// A buffer of `len` words whose contents are unspecified (the packers write every word).
-fn take_words(len: usize) -> Vec<u32> {
-    let mut pool = POOL_WORDS.lock().unwrap_or_else(|e| e.into_inner());
-    let best = pool.iter().enumerate().filter(|(_, v)| v.capacity() >= len).min_by_key(|(_, v)| v.capacity()).map(|(i, _)| i);
-    let mut v = best.map(|i| pool.swap_remove(i)).unwrap_or_else(|| Vec::with_capacity(len));
-    drop(pool);
-    v.resize(len, 0);
-    v
-}
-
-fn give_words(v: Vec<u32>) {
-    if v.capacity() < 1024 {
-        return;
-    }
-    let mut pool = POOL_WORDS.lock().unwrap_or_else(|e| e.into_inner());
-    if pool.len() < 32 {
-        pool.push(v);
-    }
-}
+/// Recycled packing buffers (the same sizes come back for every mini-batch; the packers write
+/// every word of what they take).
+static WORDS: Pool<u32> = Pool::new(1024, 32);
 
 #[cfg(test)]
 mod tests {

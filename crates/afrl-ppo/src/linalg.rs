@@ -114,23 +114,53 @@ use std::sync::Mutex;
 
 use crate::config::MatmulPrecision;
 
-/// Recycled large buffers. A PPO update allocates the same ~100 MB of activations for every
-/// mini-batch; fresh allocations come back as new pages from the kernel, and the page faults
-/// cost more than the arithmetic.
-static POOL: Mutex<Vec<Vec<f32>>> = Mutex::new(Vec::new());
+/// Recycled large buffers of one element type. A PPO update allocates the same ~100 MB of
+/// activations for every mini-batch; fresh allocations come back as new pages from the kernel,
+/// and the page faults cost more than the arithmetic.
+pub struct Pool<T> {
+    buffers: Mutex<Vec<Vec<T>>>,
+    /// Smaller buffers are dropped instead of kept.
+    min_capacity: usize,
+    max_buffers: usize,
+}
 
-/// A buffer of `len` floats whose contents are unspecified (callers overwrite it fully).
+impl<T: Copy + Default> Pool<T> {
+    pub const fn new(min_capacity: usize, max_buffers: usize) -> Self {
+        Self { buffers: Mutex::new(Vec::new()), min_capacity, max_buffers }
+    }
+
+    /// A buffer of `len` elements whose contents are unspecified (callers overwrite it fully):
+    /// the smallest pooled one that fits, or a new one.
+    pub fn take(&self, len: usize) -> Vec<T> {
+        let mut pool = self.buffers.lock().unwrap_or_else(|e| e.into_inner());
+        let best = pool.iter().enumerate().filter(|(_, v)| v.capacity() >= len).min_by_key(|(_, v)| v.capacity()).map(|(i, _)| i);
+        let mut v = match best {
+            Some(i) => pool.swap_remove(i),
+            None => Vec::with_capacity(len),
+        };
+        drop(pool);
+        v.truncate(len);
+        v.resize(len, T::default());
+        v
+    }
+
+    /// Returns a buffer to the pool.
+    pub fn give(&self, v: Vec<T>) {
+        if v.capacity() < self.min_capacity {
+            return;
+        }
+        let mut pool = self.buffers.lock().unwrap_or_else(|e| e.into_inner());
+        if pool.len() < self.max_buffers {
+            pool.push(v);
+        }
+    }
+}
+
+static POOL: Pool<f32> = Pool::new(4096, 64);
+
+/// A pooled buffer of `len` floats whose contents are unspecified (callers overwrite it fully).
 pub fn take(len: usize) -> Vec<f32> {
-    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    let best = pool.iter().enumerate().filter(|(_, v)| v.capacity() >= len).min_by_key(|(_, v)| v.capacity()).map(|(i, _)| i);
-    let mut v = match best {
-        Some(i) => pool.swap_remove(i),
-        None => Vec::with_capacity(len),
-    };
-    drop(pool);
-    v.truncate(len);
-    v.resize(len, 0.0);
-    v
+    POOL.take(len)
 }
 
 pub fn take_zeroed(len: usize) -> Vec<f32> {
@@ -141,13 +171,7 @@ pub fn take_zeroed(len: usize) -> Vec<f32> {
 
 /// Returns a buffer to the pool.
 pub fn give(v: Vec<f32>) {
-    if v.capacity() < 4096 {
-        return;
-    }
-    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    if pool.len() < 64 {
-        pool.push(v);
-    }
+    POOL.give(v)
 }
 
 /// Runs `a` and `b` at the same time, each on its own half of the threads. The actor and the
