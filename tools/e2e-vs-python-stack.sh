@@ -66,10 +66,18 @@ for ((i = 1; i <= REPS; i++)); do
     lines+=("$(py_run own)"); echo "${lines[-1]}"
     lines+=("$(py_run buckets16 --buckets 16)"); echo "${lines[-1]}"
 done
+# The update's matrix products and this machine's f32 GEMM rate (afrl bench learner), for the
+# floor below: the default's twins and plain PPO at these sizes.
+for sym in augment none; do
+    v=$([ $sym = augment ] && echo default || echo plain)
+    lines+=("$(RAYON_NUM_THREADS=2 "$A" bench learner --robots "$ROBOTS" --steps 24 --threads 2 --symmetry $sym --json \
+        | python3 -c 'import json, sys; d = json.loads(sys.stdin.read()); d["impl"] = "bench"; d["variant"] = sys.argv[1]; print(json.dumps(d))' "$v")")
+    echo "${lines[-1]}"
+done
 printf '%s\n' "${lines[@]}" | python3 -c '
 import json, sys
 rows = [json.loads(l) for l in sys.stdin if l.strip()]
-by = lambda impl, v: [r for r in rows if (r["impl"] == "afrl") == (impl == "afrl") and r["variant"] == v]
+by = lambda impl, v: [r for r in rows if r["impl"].split("-")[0] == impl and r["variant"] == v]
 for a, p in (("default", "own"), ("plain-own", "own"), ("plain", "buckets16")):
     for k in ("collection_seconds_mean", "update_seconds_mean", "iteration_seconds_mean", "env_physics_seconds_mean", "rest"):
         pairs = list(zip(by("afrl", a), by("python", p)))
@@ -84,4 +92,16 @@ for y in by("python", "own"):
     ph, it = y.get("env_physics_seconds_mean"), y["iteration_seconds_mean"]
     if ph is not None:
         print(f"python own: physics {ph:.3f} s = {ph / it:.3f} x its iteration; 0.5 x its iteration = {0.5 * it:.3f} s")
+# A floor for afrl: its own MuJoCo time plus the update'"'"'s matrix products at the large-GEMM rate,
+# with everything else (gates, loss, Adam, policy, env code) free.
+mean = lambda xs: sum(xs) / len(xs)
+py = by("python", "own")
+for v in ("default", "plain"):
+    runs, bench = by("afrl", v), by("bench", v)
+    if runs and bench and py and all(r.get("env_physics_seconds_mean") is not None for r in runs):
+        ph, b = mean([r["env_physics_seconds_mean"] for r in runs]), bench[0]
+        floor = ph + b["update_seconds_at_gemm_peak"]
+        print(f"afrl {v} floor: physics {ph:.3f} s + {b['"'"'update_gflop'"'"']:.1f} GFLOP of update products at {b['"'"'gemm_peak_gflops'"'"']:.0f} GFLOP/s "
+              f"({b['"'"'update_seconds_at_gemm_peak'"'"']:.3f} s) = {floor:.3f} s = {floor / mean([y['"'"'iteration_seconds_mean'"'"'] for y in py]):.3f} x python own "
+              f"(its update ran at {b['"'"'update_gflops'"'"']:.0f} GFLOP/s in the bench)")
 '

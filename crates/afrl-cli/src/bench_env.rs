@@ -128,7 +128,7 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
         crate::play::check_actor(c, &actor, &policy.display().to_string())?;
         c.validate()?;
     }
-    let (mut wall, mut cpu) = (vec![vec![]; sides.len()], vec![vec![]; sides.len()]);
+    let (mut wall, mut cpu, mut physics) = (vec![vec![]; sides.len()], vec![vec![]; sides.len()], vec![vec![]; sides.len()]);
     for _ in 0..a.reps.max(1) {
         for (k, (_, c)) in sides.iter().enumerate() {
             let mut p = afrl_policy::BatchPolicy::new(actor.clone(), a.robots);
@@ -136,18 +136,23 @@ fn compare_driven(cfg: &afrl_sim::config::EnvConfig, terrain: &str, policy: &std
                 p.reset(env.dones());
                 p.act(env.obs(), out).expect("the actor's sizes were checked");
             };
-            let (w, u) = afrl_sim::bench::bench_env_driven(c.clone(), a.robots, a.steps, a.seed, &mut act)?;
-            wall[k].push(w);
-            cpu[k].push(u);
+            let r = afrl_sim::bench::bench_env_driven(c.clone(), a.robots, a.steps, a.seed, &mut act)?;
+            wall[k].push(r.transitions_per_s);
+            cpu[k].push(r.transitions_per_cpu_s);
+            physics[k].push(r.physics_us_per_transition);
         }
     }
     let mut v = serde_json::json!({ "policy": policy.display().to_string() });
     for (k, (name, _)) in sides.iter().enumerate() {
         v[format!("{name}_transitions_per_s")] = wall[k].clone().into();
         v[format!("{name}_transitions_per_cpu_s")] = cpu[k].clone().into();
+        v[format!("{name}_physics_us_per_transition")] = physics[k].clone().into();
         if k > 0 {
             v[format!("{name}_over_flat")] = (mean(&wall[k]) / mean(&wall[0])).into();
             v[format!("{name}_over_flat_cpu")] = (mean(&cpu[k]) / mean(&cpu[0])).into();
+            // The side's rate if afrl's own env work were free there: flat's whole CPU time
+            // against this side's MuJoCo time alone, a ceiling for `_over_flat_cpu`.
+            v[format!("{name}_over_flat_cpu_ceiling")] = (1e6 / mean(&cpu[0]) / mean(&physics[k])).into();
         }
         if k > 1 {
             v[format!("{name}_over_heightfield")] = (mean(&wall[k]) / mean(&wall[1])).into();
@@ -239,6 +244,15 @@ pub fn run(a: BenchEnvArgs) -> Result<()> {
                     d["boxes_tight_window_over_heightfield"].as_f64().unwrap_or(f64::NAN),
                     d["boxes_tight_window_transitions_per_s"]
                 );
+            }
+            let us = |name: &str| d[format!("{name}_physics_us_per_transition")].as_array().map(|v| v.iter().filter_map(|x| x.as_f64()).sum::<f64>() / v.len().max(1) as f64);
+            for name in ["terrain", "tight_window", "boxes", "boxes_tight_window"] {
+                if let (Some(t), Some(f)) = (us(name), us("flat")) {
+                    println!(
+                        "  MuJoCo's stepping, {name}: {t:.1} us per transition against flat's {f:.1} us ({:.2} x); with afrl's own env work free there, at most {:.2} x flat in CPU time",
+                        t / f, d[format!("{name}_over_flat_cpu_ceiling")].as_f64().unwrap_or(f64::NAN)
+                    );
+                }
             }
         }
         println!(

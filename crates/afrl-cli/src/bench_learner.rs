@@ -54,6 +54,10 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
             r.robots, r.steps, r.threads, r.symmetry, r.backward_precision, if r.amx { " on AMX" } else { "" }, r.episode_steps, if r.padded { "padded segments" } else { "whole rollouts" }, r.sequences_per_epoch,
             r.update_seconds, r.first_update_seconds, r.inference_seconds_per_iteration
         );
+        println!(
+            "the update's matrix products: {:.1} GFLOP, {:.0} GFLOP/s; this machine's f32 GEMM (1024^3, same threads): {:.0} GFLOP/s, at which the products alone would take {:.3} s",
+            r.update_gflop, r.update_gflops, r.gemm_peak_gflops, r.update_seconds_at_gemm_peak
+        );
     }
     Ok(())
 }

@@ -12,7 +12,7 @@ use crate::config::{MatmulPrecision, PpoConfig, Symmetry};
 use crate::mirror::MirrorMaps;
 use crate::inference::{net_step, Memory};
 use crate::linalg::join_halves;
-use crate::params::Dims;
+use crate::params::{Dims, ModelSpec, NetSpec};
 use crate::ppo::update;
 use crate::runner::Learner;
 use crate::PpoError;
@@ -47,6 +47,73 @@ pub struct BenchResult {
     /// Wall time of the actor and critic forward passes (plus action sampling) for `steps`
     /// steps of `robots` robots, i.e. the policy's share of one rollout.
     pub inference_seconds_per_iteration: f64,
+    /// Arithmetic of the update's matrix products (`update_multiply_adds`), in GFLOP (2 per
+    /// multiply-add): a floor of its work, since the gates, the loss and Adam are left out.
+    pub update_gflop: f64,
+    /// `update_gflop / update_seconds`.
+    pub update_gflops: f64,
+    /// f32 GEMM rate of this machine with the update's own kernel on 1024 × 1024 × 1024
+    /// products, in the same pool and run (`gemm_peak_gflops`).
+    pub gemm_peak_gflops: f64,
+    /// `update_gflop / gemm_peak_gflops`: the update's time if every one of its products ran
+    /// at the large-GEMM rate, the least f32 time this machine gives it.
+    pub update_seconds_at_gemm_peak: f64,
+}
+
+/// Multiply-adds of one sample's forward and backward through one net's matrix products: the
+/// LSTM's input and recurrent products and the linear layers, each counted as the update needs
+/// it. The observations get no gradient, so the first product's backward is its weight gradient
+/// alone; every later one also passes the gradient down (the recurrent product passes it back a
+/// step).
+pub fn net_multiply_adds(net: &NetSpec) -> (u64, u64) {
+    let (mut forward, mut backward) = (0u64, 0u64);
+    let mut input_gets_gradient = false;
+    if let Some(l) = &net.lstm {
+        let (i, h) = (l.input as u64, l.hidden as u64);
+        forward += 4 * h * (i + h);
+        backward += 4 * h * i + 2 * (4 * h * h);
+        input_gets_gradient = true;
+    }
+    for layer in &net.layers {
+        let weights = (layer.input * layer.output) as u64;
+        forward += weights;
+        backward += if input_gets_gradient { 2 * weights } else { weights };
+        input_gets_gradient = true;
+    }
+    (forward, backward)
+}
+
+/// Multiply-adds of one whole update's matrix products: every epoch runs the actor and the
+/// critic forward and backward over every sample of the batch (`samples`, the twins included),
+/// and the mirror loss runs the actor once more on the mirrored observations.
+pub fn update_multiply_adds(spec: &ModelSpec, cfg: &PpoConfig, samples: usize) -> u64 {
+    let (af, ab) = net_multiply_adds(&spec.actor);
+    let (cf, cb) = net_multiply_adds(&spec.critic);
+    let actor_passes = if cfg.symmetry == Symmetry::MirrorLoss { 2 } else { 1 };
+    cfg.num_learning_epochs as u64 * samples as u64 * (actor_passes * (af + ab) + cf + cb)
+}
+
+/// Best f32 rate, in GFLOP/s, of the update's GEMM kernel (`linalg::matmul`) on 1024 × 1024 ×
+/// 1024 products in the current rayon pool, over three timings of at least 0.3 s each.
+pub fn gemm_peak_gflops() -> f64 {
+    let n = 1024;
+    let mut rng = Pcg64::seed_from_u64(11);
+    let a: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let b: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut c = vec![0.0f32; n * n];
+    crate::linalg::matmul(&mut c, &a, &b, n, n, n, false, false, false);
+    let mut best = 0.0f64;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let mut reps = 0u32;
+        while reps == 0 || t.elapsed().as_secs_f64() < 0.3 {
+            crate::linalg::matmul(&mut c, &a, &b, n, n, n, false, false, false);
+            reps += 1;
+        }
+        best = best.max(2.0 * (n * n * n) as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9);
+    }
+    assert!(c.iter().all(|x| x.is_finite()));
+    best
 }
 
 /// What the benchmark's rollout looks like and how the update takes it, beyond its sizes.
@@ -147,6 +214,9 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
         *t = t1.elapsed().as_secs_f64();
         cpu = c0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     }
+    let samples = batch.obs.len() / d.num_obs;
+    let update_gflop = 2.0 * update_multiply_adds(&l.spec, &l.cfg, samples) as f64 / 1e9;
+    let gemm_peak_gflops = gemm_peak_gflops();
     Ok(BenchResult {
         robots: num_envs,
         steps,
@@ -161,6 +231,10 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
         first_update_seconds: times[0],
         update_cpu_seconds: cpu,
         inference_seconds_per_iteration,
+        update_gflop,
+        update_gflops: update_gflop / times[1],
+        gemm_peak_gflops,
+        update_seconds_at_gemm_peak: update_gflop / gemm_peak_gflops,
     })
 }
 
@@ -173,4 +247,25 @@ fn process_cpu_seconds() -> Option<f64> {
     let utime: f64 = f.get(11)?.parse().ok()?;
     let stime: f64 = f.get(12)?.parse().ok()?;
     Some((utime + stime) / 100.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Dims;
+    use crate::PolicyConfig;
+
+    #[test]
+    fn the_g1_update_counts_each_product_once() {
+        let dims = Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+        let spec = ModelSpec::new(dims, &PolicyConfig::default()).unwrap();
+        // LSTM(47 -> 64), Linear(64, 32), Linear(32, 12): forward 4*64*111 + 2048 + 384;
+        // backward 4*64*47 + 2*4*64*64 + 2*2048 + 2*384.
+        assert_eq!(net_multiply_adds(&spec.actor), (30_848, 49_664));
+        assert_eq!(net_multiply_adds(&spec.critic), (31_264, 49_728));
+        let cfg = PpoConfig::default();
+        assert_eq!(update_multiply_adds(&spec, &cfg, 10), 5 * 10 * (30_848 + 49_664 + 31_264 + 49_728));
+        let mirror = PpoConfig { symmetry: Symmetry::MirrorLoss, ..PpoConfig::default() };
+        assert_eq!(update_multiply_adds(&spec, &mirror, 10), 5 * 10 * (2 * (30_848 + 49_664) + 31_264 + 49_728));
+    }
 }

@@ -101,13 +101,14 @@ pub fn bench_env_timed(cfg: EnvConfig, robots: usize, steps: usize, seed: u64) -
 /// Transitions per wall-clock second and per CPU second of `env.step` alone, with the actions
 /// `act` writes for the env's current state (a policy's, so that robots walk as in training
 /// instead of tipping over and lying on the ground). `act`'s own time is not counted.
-pub fn bench_env_driven(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, act: &mut dyn FnMut(&VecEnv, &mut [f32])) -> Result<(f64, f64), EnvError> {
+pub fn bench_env_driven(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, act: &mut dyn FnMut(&VecEnv, &mut [f32])) -> Result<DrivenBench, EnvError> {
     let mut env = VecEnv::new(cfg, robots, seed)?;
     let mut actions = vec![0.0f32; robots * NUM_ACTIONS];
     for _ in 0..10 {
         act(&env, &mut actions);
         env.step(&actions)?;
     }
+    env.take_physics_seconds();
     let (mut wall, mut cpu) = (0.0, 0.0);
     for _ in 0..steps {
         act(&env, &mut actions);
@@ -117,7 +118,20 @@ pub fn bench_env_driven(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, 
         cpu += process_cpu_seconds() - c0;
     }
     let n = (robots * steps) as f64;
-    Ok((n / wall, n / cpu))
+    let physics_thread_seconds = env.take_physics_seconds() * env.num_threads() as f64;
+    Ok(DrivenBench { transitions_per_s: n / wall, transitions_per_cpu_s: n / cpu, physics_us_per_transition: physics_thread_seconds / n * 1e6 })
+}
+
+/// `bench_env_driven`'s figures: the env's rates over the policy steps (the policy left out),
+/// and MuJoCo's own share of them.
+#[derive(Clone, Copy, Debug)]
+pub struct DrivenBench {
+    pub transitions_per_s: f64,
+    pub transitions_per_cpu_s: f64,
+    /// Thread time in MuJoCo's stepping (the PD law and `mj_step` over `decimation` physics
+    /// steps, `VecEnv::take_physics_seconds`) per transition, in µs: what no change to afrl's
+    /// own env code can remove.
+    pub physics_us_per_transition: f64,
 }
 
 /// Runs `steps` policy steps of the env (zero actions: the PD controller holds the default pose
@@ -236,4 +250,25 @@ pub fn bench_env(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, with_ba
         env_resets,
         raw_resets,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_driven_bench_times_mujoco_inside_the_env_step() {
+        let mut cfg = EnvConfig::default();
+        cfg.threads = 1;
+        let mut calls = 0;
+        let mut act = |_: &VecEnv, out: &mut [f32]| {
+            calls += 1;
+            out.fill(0.0);
+        };
+        let r = bench_env_driven(cfg, 3, 4, 5, &mut act).unwrap();
+        assert_eq!(calls, 10 + 4, "warm-up and timed steps each ask the policy once");
+        // The MuJoCo timer runs inside the timed steps (it is taken once after the warm-up).
+        assert!(r.physics_us_per_transition > 0.0 && r.physics_us_per_transition.is_finite());
+        assert!(r.transitions_per_s > 0.0 && r.transitions_per_cpu_s > 0.0);
+    }
 }
