@@ -33,7 +33,8 @@ pub const KP: [f64; NUM_DOF] = [100.0, 100.0, 100.0, 150.0, 40.0, 40.0, 100.0, 1
 pub const KD: [f64; NUM_DOF] = [2.0, 2.0, 2.0, 4.0, 2.0, 2.0, 2.0, 2.0, 2.0, 4.0, 2.0, 2.0];
 /// Effort limits (N m); torques are clipped to these.
 pub const EFFORT_LIMIT: [f64; NUM_DOF] = [88.0, 139.0, 88.0, 139.0, 50.0, 50.0, 88.0, 139.0, 88.0, 139.0, 50.0, 50.0];
-/// Joint ranges (rad).
+/// Joint ranges (rad), as Unitree's MJCF writes them (its 0.5236 is a rounded limit, not π/6).
+#[allow(clippy::approx_constant)]
 pub const JOINT_RANGE: [[f64; 2]; NUM_DOF] = [
     [-2.5307, 2.8798],
     [-0.5236, 2.9671],
@@ -126,6 +127,7 @@ struct Side {
     foot_iquat: [f64; 4],
 }
 
+#[allow(clippy::approx_constant)] // Unitree's rounded hip-roll limit
 const LEFT: Side = Side {
     name: "left",
     s: 1.0,
@@ -138,6 +140,7 @@ const LEFT: Side = Side {
     foot_iquat: [-0.000481092, 0.728482, -0.000618967, 0.685065],
 };
 
+#[allow(clippy::approx_constant)] // Unitree's rounded hip-roll limit
 const RIGHT: Side = Side {
     name: "right",
     s: -1.0,
