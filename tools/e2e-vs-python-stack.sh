@@ -95,13 +95,12 @@ for y in by("python", "own"):
 # A floor for afrl: its own MuJoCo time plus the update'"'"'s matrix products at the large-GEMM rate,
 # with everything else (gates, loss, Adam, policy, env code) free.
 mean = lambda xs: sum(xs) / len(xs)
-py = by("python", "own")
-for v in ("default", "plain"):
-    runs, bench = by("afrl", v), by("bench", v)
+for v, pv in (("default", "own"), ("plain", "buckets16")):
+    runs, bench, py = by("afrl", v), by("bench", v), by("python", pv)
     if runs and bench and py and all(r.get("env_physics_seconds_mean") is not None for r in runs):
         ph, b = mean([r["env_physics_seconds_mean"] for r in runs]), bench[0]
         floor = ph + b["update_seconds_at_gemm_peak"]
         print(f"afrl {v} floor: physics {ph:.3f} s + {b['"'"'update_gflop'"'"']:.1f} GFLOP of update products at {b['"'"'gemm_peak_gflops'"'"']:.0f} GFLOP/s "
-              f"({b['"'"'update_seconds_at_gemm_peak'"'"']:.3f} s) = {floor:.3f} s = {floor / mean([y['"'"'iteration_seconds_mean'"'"'] for y in py]):.3f} x python own "
+              f"({b['"'"'update_seconds_at_gemm_peak'"'"']:.3f} s) = {floor:.3f} s = {floor / mean([y['"'"'iteration_seconds_mean'"'"'] for y in py]):.3f} x python {pv} "
               f"(its update ran at {b['"'"'update_gflops'"'"']:.0f} GFLOP/s in the bench)")
 '
