@@ -128,9 +128,11 @@ pub fn bench_env_driven(cfg: EnvConfig, robots: usize, steps: usize, seed: u64, 
 pub struct DrivenBench {
     pub transitions_per_s: f64,
     pub transitions_per_cpu_s: f64,
-    /// Thread time in MuJoCo's stepping (the PD law and `mj_step` over `decimation` physics
-    /// steps, `VecEnv::take_physics_seconds`) per transition, in µs: what no change to afrl's
-    /// own env code can remove.
+    /// Time in MuJoCo's stepping (the PD law and `mj_step` over `decimation` physics steps),
+    /// clocked around each robot's stepping on its worker thread and summed over the robots
+    /// (`VecEnv::take_physics_seconds` times the threads), per transition, in µs: what no change
+    /// to afrl's own env code can remove. A thread the OS preempts inside that span counts the
+    /// wait too, so on a busy machine this reads high.
     pub physics_us_per_transition: f64,
 }
 
