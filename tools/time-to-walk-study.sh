@@ -10,7 +10,8 @@
 # (`ppo.symmetry = "none"`), symmetry (the mirrored twins of `ppo.symmetry = "augment"`),
 # mirror-loss (`ppo.symmetry = "mirror-loss"`), bucketsN (`env.domain_rand.buckets = N`; buckets0:
 # every robot its own draw and model), robotsN (`train.num_robots = N` instead of the default),
-# bf16 or f32 (`ppo.backward_precision`).
+# bf16 or f32 (`ppo.backward_precision`), actor-twins (`ppo.mirror_critic = false`: the critic
+# learns on the collected transitions only).
 # The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
 # plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
@@ -23,7 +24,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32 joined by +}
+VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -32,7 +33,7 @@ DIR=runs/$RUN
 # The walking criterion, used both on the in-training evaluation and on the 100-robot check.
 SURVIVAL=0.95
 MIN_VX=0.4
-# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32.
+# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
   IFS=+ read -r -a FEATURES <<< "$VARIANT"
@@ -44,7 +45,8 @@ if [ "$VARIANT" != default ]; then
       buckets[0-9]*) EXTRA+=(--set env.domain_rand.buckets=${f#buckets}) ;;
       robots[0-9]*) EXTRA+=(--set train.num_robots=${f#robots}) ;;
       bf16|f32) EXTRA+=(--set ppo.backward_precision=$f) ;;
-      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32 joined by +)" >&2; exit 2 ;;
+      actor-twins) EXTRA+=(--set ppo.mirror_critic=false) ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins joined by +)" >&2; exit 2 ;;
     esac
   done
 fi

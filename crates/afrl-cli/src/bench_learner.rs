@@ -26,6 +26,10 @@ pub struct BenchLearnerArgs {
     /// with f32 sums (on AMX tiles where the CPU has them).
     #[arg(long, default_value = "f32", value_parser = ["f32", "bf16"])]
     backward_precision: String,
+    /// With `--symmetry augment`: the critic learns on the collected transitions only
+    /// (`ppo.mirror_critic = false`).
+    #[arg(long)]
+    no_mirror_critic: bool,
     #[arg(long)]
     json: bool,
 }
@@ -44,7 +48,10 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
         "bf16" => afrl_ppo::MatmulPrecision::Bf16,
         _ => afrl_ppo::MatmulPrecision::F32,
     };
-    let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded, backward_precision };
+    if a.no_mirror_critic && a.symmetry != "augment" {
+        anyhow::bail!("--no-mirror-critic applies to the mirrored twins of --symmetry augment only (got --symmetry {})", a.symmetry);
+    }
+    let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded, backward_precision, mirror_critic: !a.no_mirror_critic };
     let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, opts))?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);

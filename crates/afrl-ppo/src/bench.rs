@@ -30,6 +30,8 @@ pub struct BenchResult {
     /// The update ran on rsl_rl's padded segments (`Storage::padded_batch`) instead of whole
     /// rollouts with resets.
     pub padded: bool,
+    /// `ppo.mirror_critic` of the update.
+    pub mirror_critic: bool,
     /// `ppo.backward_precision` of the update, and whether its bf16 products ran on AMX tiles.
     pub backward_precision: MatmulPrecision,
     pub amx: bool,
@@ -84,13 +86,16 @@ pub fn net_multiply_adds(net: &NetSpec) -> (u64, u64) {
 }
 
 /// Multiply-adds of one whole update's matrix products: every epoch runs the actor and the
-/// critic forward and backward over every sample of the batch (`samples`, the twins included),
-/// and the mirror loss runs the actor once more on the mirrored observations.
+/// critic forward and backward over every sample of the batch (`samples`, the twins included;
+/// the critic over the collected half with `mirror_critic = false`), and the mirror loss runs
+/// the actor once more on the mirrored observations.
 pub fn update_multiply_adds(spec: &ModelSpec, cfg: &PpoConfig, samples: usize) -> u64 {
     let (af, ab) = net_multiply_adds(&spec.actor);
     let (cf, cb) = net_multiply_adds(&spec.critic);
     let actor_passes = if cfg.symmetry == Symmetry::MirrorLoss { 2 } else { 1 };
-    cfg.num_learning_epochs as u64 * samples as u64 * (actor_passes * (af + ab) + cf + cb)
+    let epochs = cfg.num_learning_epochs as u64;
+    let critic_samples = if cfg.symmetry == Symmetry::Augment && !cfg.mirror_critic { samples / 2 } else { samples } as u64;
+    epochs * (samples as u64 * actor_passes * (af + ab) + critic_samples * (cf + cb))
 }
 
 /// Best f32 rate, in GFLOP/s, of the update's GEMM kernel (`linalg::matmul`) on 1024 × 1024 ×
@@ -127,11 +132,13 @@ pub struct BenchOptions {
     pub padded: bool,
     /// `ppo.backward_precision` of the update.
     pub backward_precision: MatmulPrecision,
+    /// `ppo.mirror_critic`: the critic also learns on the twins (with `Symmetry::Augment`).
+    pub mirror_critic: bool,
 }
 
 impl Default for BenchOptions {
     fn default() -> Self {
-        Self { symmetry: None, episode_steps: 500.0, padded: false, backward_precision: MatmulPrecision::F32 }
+        Self { symmetry: None, episode_steps: 500.0, padded: false, backward_precision: MatmulPrecision::F32, mirror_critic: true }
     }
 }
 
@@ -147,7 +154,7 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
     }
     let symmetry = opts.symmetry;
     let sym = symmetry.as_ref().map_or(Symmetry::None, |(s, _)| *s);
-    let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, backward_precision: opts.backward_precision, ..PpoConfig::default() };
+    let cfg = PpoConfig { num_steps_per_env: steps, symmetry: sym, backward_precision: opts.backward_precision, mirror_critic: opts.mirror_critic, ..PpoConfig::default() };
     let mut l = Learner::new(cfg, dims, num_envs)?;
     let mut rng = Pcg64::seed_from_u64(7);
     let (spec, p) = (&l.spec, &l.params);
@@ -224,6 +231,7 @@ pub fn bench_learner_with(dims: Dims, num_envs: usize, steps: usize, opts: Bench
         symmetry: sym,
         episode_steps: opts.episode_steps,
         padded: opts.padded,
+        mirror_critic: opts.mirror_critic,
         backward_precision: opts.backward_precision,
         amx: opts.backward_precision == MatmulPrecision::Bf16 && crate::bf16::amx_available(),
         sequences_per_epoch,
@@ -267,5 +275,7 @@ mod tests {
         assert_eq!(update_multiply_adds(&spec, &cfg, 10), 5 * 10 * (30_848 + 49_664 + 31_264 + 49_728));
         let mirror = PpoConfig { symmetry: Symmetry::MirrorLoss, ..PpoConfig::default() };
         assert_eq!(update_multiply_adds(&spec, &mirror, 10), 5 * 10 * (2 * (30_848 + 49_664) + 31_264 + 49_728));
+        let actor_twins = PpoConfig { symmetry: Symmetry::Augment, mirror_critic: false, ..PpoConfig::default() };
+        assert_eq!(update_multiply_adds(&spec, &actor_twins, 20), 5 * (20 * (30_848 + 49_664) + 10 * (31_264 + 49_728)));
     }
 }

@@ -113,6 +113,10 @@ pub struct PpoConfig {
     pub symmetry: Symmetry,
     /// Weight of the mirror loss (`symmetry = "mirror-loss"` only).
     pub mirror_loss_coef: f32,
+    /// With `symmetry = "augment"`: whether the critic also learns on the mirrored twins (true,
+    /// as rsl_rl's augmentation does), or on the collected transitions only (false), which
+    /// halves the critic's share of the update.
+    pub mirror_critic: bool,
     /// Arithmetic of the matrix products in the update's backward pass (the gradients); the
     /// forward, and with it every loss, ratio and KL, stays f32 (`docs/learner.md`).
     pub backward_precision: MatmulPrecision,
@@ -140,6 +144,7 @@ impl Default for PpoConfig {
             policy: PolicyConfig::default(),
             symmetry: Symmetry::None,
             mirror_loss_coef: 1.0,
+            mirror_critic: true,
             backward_precision: MatmulPrecision::F32,
         }
     }
@@ -196,6 +201,9 @@ impl PpoConfig {
                 self.learning_rate,
                 &format!("must lie in [min_lr, max_lr] = [{}, {}] with the adaptive schedule", self.min_lr, self.max_lr),
             ));
+        }
+        if !self.mirror_critic && self.symmetry != Symmetry::Augment {
+            return Err(bad("mirror_critic", false, &format!("applies to the mirrored twins of symmetry = \"augment\" only (symmetry is {:?})", self.symmetry)));
         }
         let p = &self.policy;
         if p.arch == Arch::Lstm && p.rnn_hidden_size == 0 {

@@ -184,7 +184,7 @@ impl<'a> Graph<'a> {
     /// passes pair up the same way in `gradients`. Returns the output rows `rows` of the
     /// `t_len × n_seq` time-major batch.
     #[allow(clippy::too_many_arguments)]
-    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &'a [f32], m: &Option<(Vec<f32>, Vec<f32>)>, resets: &[bool], rows: &[i64]) -> Tensor<2> {
+    fn fused_one_by_halves(&self, spec: &ModelSpec, net: &NetSpec, t_len: usize, n_seq: usize, x: &[f32], m: &Option<(Vec<f32>, Vec<f32>)>, resets: &[bool], rows: &[i64]) -> Tensor<2> {
         let half = n_seq / 2;
         let width = x.len() / (t_len * n_seq);
         let take_rows = |out: Tensor<2>, order: Vec<i64>| {
@@ -209,7 +209,7 @@ impl<'a> Graph<'a> {
             fused::forward(spec, p, net, x, t_len, k, h0, c0, r)
         };
         if half == 0 {
-            let out = self.fused_leaf(net, run(x, m, n_seq, resets), Cow::Borrowed(x), t_len * n_seq);
+            let out = self.fused_leaf(net, run(x, m, n_seq, resets), Cow::Owned(x.to_vec()), t_len * n_seq);
             return take_rows(out, rows.to_vec());
         }
         let ((xa, ma, ra), (xb, mb, rb)) = (part(0, half), part(half, n_seq));
@@ -253,6 +253,56 @@ pub struct Loss {
     pub sigma: Vec<f32>,
 }
 
+/// The collected sequences of a mini-batch with mirrored twins, for a critic that learns on them
+/// alone (`PpoConfig::mirror_critic = false`): their critic observations, starting memory and
+/// resets, and where the collected transitions' values sit in the critic's output.
+struct CriticSubset {
+    n_seq: usize,
+    critic_obs: Vec<f32>,
+    mem_c: Option<(Vec<f32>, Vec<f32>)>,
+    resets: Vec<bool>,
+    /// Per collected transition: its row in the critic's `t_len × n_seq` output.
+    rows: Vec<i64>,
+    /// Per collected transition: its index in the mini-batch's transitions.
+    transitions: Vec<usize>,
+}
+
+impl CriticSubset {
+    fn originals(mb: &MiniBatch) -> Self {
+        let (t_len, n) = (mb.t_len, mb.n_seq);
+        // A sequence is a twin when its transitions are (twins and originals never share one).
+        let mut twin_seq = vec![false; n];
+        for (&r, &tw) in mb.rows.iter().zip(&mb.twin) {
+            twin_seq[r as usize % n] = tw;
+        }
+        let keep: Vec<usize> = (0..n).filter(|&s| !twin_seq[s]).collect();
+        let mut rank = vec![usize::MAX; n];
+        keep.iter().enumerate().for_each(|(k, &s)| rank[s] = k);
+        let (m, w) = (keep.len(), mb.critic_obs.len() / (t_len * n));
+        let mut critic_obs = Vec::with_capacity(t_len * m * w);
+        for t in 0..t_len {
+            for &s in &keep {
+                critic_obs.extend_from_slice(&mb.critic_obs[(t * n + s) * w..(t * n + s + 1) * w]);
+            }
+        }
+        let mem_c = mb.mem_c.as_ref().map(|(h, c)| {
+            let hd = h.len() / n;
+            let take = |v: &[f32]| keep.iter().flat_map(|&s| v[s * hd..(s + 1) * hd].iter().copied()).collect::<Vec<f32>>();
+            (take(h), take(c))
+        });
+        let resets = if mb.resets.is_empty() { Vec::new() } else { (0..t_len).flat_map(|t| keep.iter().map(move |&s| (t, s))).map(|(t, s)| mb.resets[t * n + s]).collect() };
+        let (mut rows, mut transitions) = (Vec::new(), Vec::new());
+        for (i, (&r, &tw)) in mb.rows.iter().zip(&mb.twin).enumerate() {
+            if !tw {
+                let (t, s) = (r as usize / n, r as usize % n);
+                rows.push((t * m + rank[s]) as i64);
+                transitions.push(i);
+            }
+        }
+        Self { n_seq: m, critic_obs, mem_c, resets, rows, transitions }
+    }
+}
+
 /// A network's starting memory `(h0, c0)` as the fused kernels take it.
 fn memory(m: &Option<(Vec<f32>, Vec<f32>)>) -> (Option<&[f32]>, Option<&[f32]>) {
     match m {
@@ -276,18 +326,45 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
     let rows_total = mb.t_len * mb.n_seq;
     let rows: Tensor<1, Int> = Tensor::from_data(TensorData::new(mb.rows.clone(), [n]), dev);
 
-    let (mu_all, value_all) = if g.lstm_impl == LstmImpl::Fused {
-        g.fused_pair(spec, mb)
-    } else {
-        let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
-        let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
-        (
-            g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq), &mb.resets),
-            g.net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq), &mb.resets),
-        )
+    // `mirror_critic = false`: the critic sees the collected sequences only, and its loss the
+    // collected transitions only.
+    let critic_subset = (cfg.symmetry == crate::config::Symmetry::Augment && !cfg.mirror_critic && !mb.twin.is_empty()).then(|| CriticSubset::originals(mb));
+    let (mu, value, value_returns, value_targets) = match &critic_subset {
+        None => {
+            let (mu_all, value_all) = if g.lstm_impl == LstmImpl::Fused {
+                g.fused_pair(spec, mb)
+            } else {
+                let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
+                let critic_obs = tensor2(dev, &mb.critic_obs, rows_total, d.num_critic_obs);
+                (
+                    g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq), &mb.resets),
+                    g.net(spec, &spec.critic, critic_obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_c, mb.n_seq), &mb.resets),
+                )
+            };
+            (mu_all.select(0, rows.clone()), value_all.select(0, rows.clone()).reshape([n]), mb.returns.clone(), mb.values.clone())
+        }
+        Some(sub) => {
+            let m = sub.rows.len();
+            let pick = |v: &[f32]| sub.transitions.iter().map(|&i| v[i]).collect::<Vec<f32>>();
+            let (mu, value) = if g.lstm_impl == LstmImpl::Fused {
+                // Each network in two halves of its sequences, side by side: the critic has half
+                // the actor's sequences here, so beside the whole actor its thread would idle.
+                (
+                    g.fused_one_by_halves(spec, &spec.actor, mb.t_len, mb.n_seq, &mb.obs, &mb.mem_a, &mb.resets, &mb.rows),
+                    g.fused_one_by_halves(spec, &spec.critic, mb.t_len, sub.n_seq, &sub.critic_obs, &sub.mem_c, &sub.resets, &sub.rows),
+                )
+            } else {
+                let obs = tensor2(dev, &mb.obs, rows_total, d.num_obs);
+                let x = tensor2(dev, &sub.critic_obs, mb.t_len * sub.n_seq, d.num_critic_obs);
+                let picked = Tensor::<1, Int>::from_data(TensorData::new(sub.rows.clone(), [m]), dev);
+                (
+                    g.net(spec, &spec.actor, obs, mb.t_len, mb.n_seq, mem(dev, &mb.mem_a, mb.n_seq), &mb.resets).select(0, rows.clone()),
+                    g.net(spec, &spec.critic, x, mb.t_len, sub.n_seq, mem(dev, &sub.mem_c, sub.n_seq), &sub.resets).select(0, picked),
+                )
+            };
+            (mu, value.reshape([m]), pick(&mb.returns), pick(&mb.values))
+        }
     };
-    let mu = mu_all.select(0, rows.clone());
-    let value = value_all.select(0, rows.clone()).reshape([n]);
 
     // The mirror loss (rsl_rl's): the actor's mean on the mirrored history against the mirror
     // of its mean on the original, the latter held fixed, so only the mirrored pass learns.
@@ -322,9 +399,9 @@ pub fn ppo_loss<'a>(g: &Graph<'a>, spec: &ModelSpec, mb: &'a MiniBatch, cfg: &Pp
     let surr_clipped = -(adv * ratio.clamp(1.0 - cfg.clip_param, 1.0 + cfg.clip_param));
     let surrogate = surr.max_pair(surr_clipped).mean();
 
-    let returns = tensor1(dev, &mb.returns);
+    let returns = tensor1(dev, &value_returns);
     let value_loss = if cfg.use_clipped_value_loss {
-        let target = tensor1(dev, &mb.values);
+        let target = tensor1(dev, &value_targets);
         let clipped = target.clone() + (value.clone() - target).clamp(-cfg.clip_param, cfg.clip_param);
         let l1 = (value - returns.clone()).square();
         let l2 = (clipped - returns).square();

@@ -35,3 +35,12 @@ fn bad_values_name_their_key() {
     let e = PpoConfig::default().validate_for(10).unwrap_err().to_string();
     assert!(e.contains("`num_mini_batches`") && e.contains("10"), "{e}");
 }
+
+#[test]
+fn a_critic_without_twins_needs_the_twins() {
+    let c: PpoConfig = toml::from_str("mirror_critic = false").unwrap();
+    let e = c.validate().unwrap_err().to_string();
+    assert!(e.contains("mirror_critic") && e.contains("augment"), "{e}");
+    let c: PpoConfig = toml::from_str("mirror_critic = false\nsymmetry = \"augment\"").unwrap();
+    c.validate().unwrap();
+}

@@ -300,3 +300,54 @@ fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() 
         eprintln!("{}: relative gap {:.2e}", p.name, gap / norm.max(1e-30));
     }
 }
+
+/// `mirror_critic = false`: the actor learns on the twins exactly as with `true`, and the critic
+/// learns on the collected transitions alone, i.e. as it would from the batch without twins.
+/// Both with the fused kernels (each network in halves) and with burn's ops.
+#[test]
+fn a_critic_without_twins_learns_on_the_collected_transitions_only() {
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let mut rng = Pcg64::seed_from_u64(5);
+    let params = spec.init(&mut rng);
+    let (steps, envs) = (24, 16);
+    let mut storage = filled_storage(&spec, &params, steps, envs, 7);
+    use rand::Rng;
+    for d in storage.dones.iter_mut() {
+        *d = rng.random_bool(0.05);
+    }
+    let last: Vec<f32> = (0..envs).map(|e| e as f32 * 0.02).collect();
+    storage.compute_returns(&last, 0.99, 0.95);
+    let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 4 == 1 { -1.0 } else { 1.0 }).collect() };
+    let twins = storage.with_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+    // The second quarter of the robots, with their twins: robots 4..8 are envs 8..16 of the twins.
+    let (with_twins, originals) = (twins.recurrent_batch(8..16), storage.recurrent_batch(4..8));
+    let both = PpoConfig { symmetry: afrl_ppo::Symmetry::Augment, ..PpoConfig::default() };
+    let actor_only = PpoConfig { mirror_critic: false, ..both.clone() };
+    let ad = Device::flex().autodiff();
+    let grads = |imp: LstmImpl, mb: &afrl_ppo::storage::MiniBatch, cfg: &PpoConfig| {
+        let g = Graph::with_lstm(&spec, &params, &ad, true, imp);
+        let l = ppo_loss(&g, &spec, mb, cfg);
+        (l.value, g.gradients(&spec, &l.total))
+    };
+    for imp in [LstmImpl::Fused, LstmImpl::Burn] {
+        let (v_both, g_both) = grads(imp, &with_twins, &both);
+        let (v_actor_only, g_actor_only) = grads(imp, &with_twins, &actor_only);
+        let (v_plain, g_plain) = grads(imp, &originals, &PpoConfig::default());
+        assert!((v_actor_only - v_plain).abs() <= 1e-6 * v_plain.abs(), "{imp:?}: value loss {v_actor_only} against {v_plain} without twins");
+        assert!(v_actor_only != v_both, "{imp:?}: the twins' value loss did not change");
+        for p in &spec.params {
+            let r = p.offset..p.offset + p.len;
+            let critic = p.name.starts_with("memory_c") || p.name.starts_with("critic");
+            let (want, got) = if critic { (&g_plain[r.clone()], &g_actor_only[r]) } else { (&g_both[r.clone()], &g_actor_only[r]) };
+            let norm = want.iter().map(|x| x * x).sum::<f32>().sqrt();
+            let gap = want.iter().zip(got).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt();
+            assert!(gap <= 1e-5 * norm.max(1e-12), "{imp:?} {}: gap {gap:.3e} against norm {norm:.3e}", p.name);
+            if critic {
+                let other = &g_both[p.offset..p.offset + p.len];
+                let apart = want.iter().zip(other).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt();
+                assert!(apart > 1e-3 * norm, "{imp:?} {}: the twins do not move the critic's gradient ({apart:.3e})", p.name);
+            }
+        }
+    }
+}
