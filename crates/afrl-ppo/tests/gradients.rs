@@ -259,18 +259,16 @@ fn rollouts_with_resets_equal_padded_segments() {
 /// the twins' mirrored half. A wrong index in the tiled backward (the padded step inputs, the
 /// per-step weight gradients) is off by the size of the gradient itself, not by a few parts in
 /// a thousand.
-#[test]
-fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() {
-    eprintln!("AMX tiles: {}", afrl_ppo::amx_available());
-    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
-    let f32_spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
-    let mut bf16_spec = f32_spec.clone();
-    bf16_spec.backward_matmul = afrl_ppo::MatmulPrecision::Bf16;
-    let mut rng = Pcg64::seed_from_u64(33);
-    let params = f32_spec.init(&mut rng);
-    let (steps, envs) = (24, 96);
-    let mut storage = filled_storage(&f32_spec, &params, steps, envs, 9);
+/// At the G1's sizes: a model, a 24-step rollout of `envs` robots with random episode ends and
+/// its returns, and the same rollout with mirrored twins (a made-up signed map: every vector
+/// reversed, every third entry negated).
+fn g1_rollout_with_twins(envs: usize) -> (ModelSpec, Vec<f32>, afrl_ppo::storage::Storage, afrl_ppo::storage::Storage) {
     use rand::Rng;
+    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
+    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
+    let mut rng = Pcg64::seed_from_u64(33);
+    let params = spec.init(&mut rng);
+    let mut storage = filled_storage(&spec, &params, 24, envs, 9);
     for d in storage.dones.iter_mut() {
         *d = rng.random_bool(0.03);
     }
@@ -278,6 +276,16 @@ fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() 
     storage.compute_returns(&last, 0.99, 0.95);
     let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 3 == 0 { -1.0 } else { 1.0 }).collect() };
     let twins = storage.with_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+    (spec, params, storage, twins)
+}
+
+#[test]
+fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() {
+    eprintln!("AMX tiles: {}", afrl_ppo::amx_available());
+    let envs = 96;
+    let (f32_spec, params, _, twins) = g1_rollout_with_twins(envs);
+    let mut bf16_spec = f32_spec.clone();
+    bf16_spec.backward_matmul = afrl_ppo::MatmulPrecision::Bf16;
     let mb = twins.recurrent_batch(0..2 * envs);
     let cfg = PpoConfig::default();
     let ad = Device::flex().autodiff();
@@ -306,20 +314,7 @@ fn bf16_backward_keeps_the_f32_loss_and_gives_its_gradients_to_bf16_precision() 
 /// Both with the fused kernels (each network in halves) and with burn's ops.
 #[test]
 fn a_critic_without_twins_learns_on_the_collected_transitions_only() {
-    let dims = afrl_ppo::Dims { num_obs: 47, num_critic_obs: 50, num_actions: 12 };
-    let spec = ModelSpec::new(dims, &afrl_ppo::PolicyConfig::default()).unwrap();
-    let mut rng = Pcg64::seed_from_u64(5);
-    let params = spec.init(&mut rng);
-    let (steps, envs) = (24, 16);
-    let mut storage = filled_storage(&spec, &params, steps, envs, 7);
-    use rand::Rng;
-    for d in storage.dones.iter_mut() {
-        *d = rng.random_bool(0.05);
-    }
-    let last: Vec<f32> = (0..envs).map(|e| e as f32 * 0.02).collect();
-    storage.compute_returns(&last, 0.99, 0.95);
-    let map = |n: usize| afrl_ppo::SignedMap { index: (0..n).rev().collect(), sign: (0..n).map(|i| if i % 4 == 1 { -1.0 } else { 1.0 }).collect() };
-    let twins = storage.with_mirror(&afrl_ppo::MirrorMaps { obs: map(47), critic_obs: map(50), actions: map(12) });
+    let (spec, params, storage, twins) = g1_rollout_with_twins(16);
     // The second quarter of the robots, with their twins: robots 4..8 are envs 8..16 of the twins.
     let (with_twins, originals) = (twins.recurrent_batch(8..16), storage.recurrent_batch(4..8));
     let both = PpoConfig { symmetry: afrl_ppo::Symmetry::Augment, ..PpoConfig::default() };
