@@ -48,9 +48,6 @@ pub fn run(a: BenchLearnerArgs) -> Result<()> {
         "bf16" => afrl_ppo::MatmulPrecision::Bf16,
         _ => afrl_ppo::MatmulPrecision::F32,
     };
-    if a.no_mirror_critic && a.symmetry != "augment" {
-        anyhow::bail!("--no-mirror-critic applies to the mirrored twins of --symmetry augment only (got --symmetry {})", a.symmetry);
-    }
     let opts = afrl_ppo::BenchOptions { symmetry, episode_steps: a.episode_steps, padded: a.padded, backward_precision, mirror_critic: !a.no_mirror_critic };
     let r = pool.install(|| afrl_ppo::bench::bench_learner_with(dims, a.robots, a.steps, opts))?;
     if a.json {

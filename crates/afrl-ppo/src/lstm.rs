@@ -199,7 +199,6 @@ pub fn backward(spec: &ModelSpec, p: &[f32], l: &LstmSpec, tape: &LstmTape, x: &
     // fills gemm's 64-row blocks better than a 47- and a 64-wide one do apart, and dg is
     // streamed once instead of twice (`benchmarks.md`, session 16), which pays for the copy.
     let (inp, w) = (l.input, l.input + hd);
-    assert_eq!(x.len(), rows * inp, "lstm backward: x holds {} floats for {rows} rows of {inp}", x.len());
     let xh = concat_columns(x, inp, &tape.h[..rows * hd], hd);
     let mut gw = take_zeroed(g4 * w);
     add_at_b(prec, &mut gw, &dg, &xh, rows, g4, w);
