@@ -98,12 +98,14 @@ row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") =
 # What the run used, from the config it wrote (the variant's name does not say what "default" was).
 cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))
 cpus = os.cpu_count()
+# VMs of one kind come with different CPUs (Intel with AVX-512, AMD with AVX2), which moves every time.
+cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
 print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
                   "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
                   "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
                   "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
-                  "machine": f"{cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
+                  "machine": f"{cpu}, {cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
 PY
     tail -1 runs/time-to-walk-study.jsonl
     exit 0
