@@ -15,7 +15,8 @@
 # The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
 # plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
-# checkpoint. One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
+# checkpoint, and rerunning with a larger MAX_ITERATIONS extends a run that missed the criterion
+# (its time keeps counting from the checkpoint's). One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
 # docs/results/training-speed.json).
 #
 # The criterion: survival >= 0.95 and mean forward speed >= 0.4 m/s at command 0.5 m/s, 20 s,
@@ -75,7 +76,7 @@ after=0
 while :; do
   latest=$(ls "$DIR"/checkpoints/model_*.safetensors 2>/dev/null | sed 's/.*model_\([0-9]*\)\.safetensors/\1/' | sort -n | tail -1 || true)
   if [ -n "$latest" ]; then
-    "$BIN" train --resume "$DIR/checkpoints/model_$latest.safetensors" --quiet >> "$DIR.log" 2>&1 &
+    "$BIN" train --resume "$DIR/checkpoints/model_$latest.safetensors" --set train.iterations=$MAX --quiet >> "$DIR.log" 2>&1 &
   else
     "$BIN" train --run-name "$RUN" "${SETS[@]}" --quiet >> "$DIR.log" 2>&1 &
   fi
