@@ -15,8 +15,9 @@
 # The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
 # plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
-# checkpoint, and rerunning with a larger MAX_ITERATIONS extends a run that missed the criterion
-# (its time keeps counting from the checkpoint's). One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
+# checkpoint. A rerun's MAX_ITERATIONS replaces the run's limit, so rerunning with a larger one
+# extends a run that missed the criterion (its wall time goes on from the run's last logged row).
+# One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
 # docs/results/training-speed.json).
 #
 # The criterion: survival >= 0.95 and mean forward speed >= 0.4 m/s at command 0.5 m/s, 20 s,
