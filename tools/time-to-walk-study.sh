@@ -11,7 +11,9 @@
 # mirror-loss (`ppo.symmetry = "mirror-loss"`), bucketsN (`env.domain_rand.buckets = N`; buckets0:
 # every robot its own draw and model), robotsN (`train.num_robots = N` instead of the default),
 # bf16 or f32 (`ppo.backward_precision`), actor-twins (`ppo.mirror_critic = false`: the critic
-# learns on the collected transitions only).
+# learns on the collected transitions only), table2fromN or relaxfromN (the fuzzy supervisor on
+# from iteration N, `method.supervisor.variant` "table2" or "relax-stagnant"; before N the run is
+# the same run as without it).
 # The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
 # plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
@@ -26,7 +28,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins joined by +}
+VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -35,7 +37,7 @@ DIR=runs/$RUN
 # The walking criterion, used both on the in-training evaluation and on the 100-robot check.
 SURVIVAL=0.95
 MIN_VX=0.4
-# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins.
+# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
   IFS=+ read -r -a FEATURES <<< "$VARIANT"
@@ -48,7 +50,9 @@ if [ "$VARIANT" != default ]; then
       robots[0-9]*) EXTRA+=(--set train.num_robots=${f#robots}) ;;
       bf16|f32) EXTRA+=(--set ppo.backward_precision=$f) ;;
       actor-twins) EXTRA+=(--set ppo.mirror_critic=false) ;;
-      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins joined by +)" >&2; exit 2 ;;
+      table2from[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=table2 --set method.supervisor.start_iteration=${f#table2from}) ;;
+      relaxfrom[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=relax-stagnant --set method.supervisor.start_iteration=${f#relaxfrom}) ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN joined by +)" >&2; exit 2 ;;
     esac
   done
 fi
@@ -107,6 +111,7 @@ print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg[
                   "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
                   "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
+                  **({"supervisor": {k: sup[k] for k in ("variant", "start_iteration")}} if (sup := cfg.get("method", {}).get("supervisor", {})).get("enabled") else {}),
                   "machine": f"{cpu}, {cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
 PY
     tail -1 runs/time-to-walk-study.jsonl
