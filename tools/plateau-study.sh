@@ -23,8 +23,9 @@ BIN=${BIN:-target/release/afrl}
 SRC=$(basename "$(dirname "$(dirname "$CKPT")")")
 IT=$(basename "$CKPT" .safetensors); IT=${IT#model_}
 RUN=plateau-$SRC-it$IT-$ARM
-# An FLL with the supervisor's inputs and one narrow output term centred on $1: whatever the
-# inputs, the multiplier is $1 (Low or High is true to some degree for every stability index).
+# An FLL with the supervisor's inputs and one narrow output term, the triangle $1 (three corners):
+# whatever the inputs, the multiplier is its centre (Low or High is true to some degree for
+# every stability index).
 fixed_fll() {
   cat <<FLL
 Engine: fixed_multiplier
@@ -48,7 +49,7 @@ OutputVariable: penalty_multiplier
   defuzzifier: Centroid 1000
   default: 1.000
   lock-previous: false
-  term: Fixed Triangle $(python3 -c "print(f'{$1 - 0.05:.3f} {$1:.3f} {$1 + 0.05:.3f}')")
+  term: Fixed Triangle $1
 RuleBlock: fixed
   enabled: true
   conjunction: Minimum
@@ -58,18 +59,18 @@ RuleBlock: fixed
   rule: if stability_index is Low or stability_index is High then penalty_multiplier is Fixed
 FLL
 }
+[ -e "runs/$RUN" ] && { echo "runs/$RUN exists; remove it to run this arm again" >&2; exit 2; }
 case $ARM in
   control) EXTRA=() ;;
   table2|relax-stagnant) EXTRA=(--set method.supervisor.enabled=true --set method.supervisor.variant=$ARM) ;;
   fixed-*) M=${ARM#fixed-}
            # The term's triangle (M ± 0.05) must lie inside the output's range [0.5, 4].
-           python3 -c "import sys; m = float(sys.argv[1]); sys.exit(0 if 0.55 <= m <= 3.95 else 1)" "$M" 2>/dev/null ||
+           TRIANGLE=$(python3 -c "import sys; m = float(sys.argv[1]); assert 0.55 <= m <= 3.95; print(f'{m - 0.05:.3f} {m:.3f} {m + 0.05:.3f}')" "$M" 2>/dev/null) ||
              { echo "fixed-M needs a number M in [0.55, 3.95], not '$M'" >&2; exit 2; }
-           mkdir -p runs; fixed_fll "$M" > "runs/$RUN.fll"
+           mkdir -p runs; fixed_fll "$TRIANGLE" > "runs/$RUN.fll"
            EXTRA=(--set method.supervisor.enabled=true --set method.supervisor.fll=runs/$RUN.fll) ;;
   *) echo "unknown arm '$ARM' (control, table2, relax-stagnant, fixed-M)" >&2; exit 2 ;;
 esac
-[ -e "runs/$RUN" ] && { echo "runs/$RUN exists; remove it to run this arm again" >&2; exit 2; }
 "$BIN" train --continue-from "$CKPT" --run-name "$RUN" --set train.iterations=$ITERS "${EXTRA[@]}" --quiet > "runs/$RUN.log" 2>&1
 python3 - "runs/$RUN/scalars.jsonl" "$RUN" <<'PY'
 import json, sys

@@ -19,7 +19,11 @@ for it in $ITERS; do
   ckpt=$DIR/checkpoints/model_$it.safetensors
   [ -f "$ckpt" ] || { echo "no checkpoint $ckpt" >&2; exit 1; }
   for c in $CMDS; do
-    "$BIN" play --policy "$ckpt" --cmd "$c,0,0" --seconds 20 --robots "$ROBOTS" --json 2>/dev/null |
-      python3 -c "import json,sys; d=json.load(sys.stdin); print(json.dumps({'run': '$DIR'.rsplit('/',1)[-1], 'iteration': $it, 'cmd_vx': $c, 'robots': d['robots'], 'survival_rate': d['survival_rate'], 'mean_vx_mps': round(d['mean_vx_mps'], 4), 'tracking_error_mps': round(d['tracking_error_mps'], 4)}))"
+    "$BIN" play --policy "$ckpt" --cmd "$c,0,0" --seconds 20 --robots "$ROBOTS" --json |
+      python3 -c 'import json, os, sys
+d = json.load(sys.stdin)
+print(json.dumps({"run": os.path.basename(sys.argv[1].rstrip("/")), "iteration": int(sys.argv[2]), "cmd_vx": float(sys.argv[3]),
+                  "robots": d["robots"], "survival_rate": d["survival_rate"], "mean_vx_mps": round(d["mean_vx_mps"], 4),
+                  "tracking_error_mps": round(d["tracking_error_mps"], 4)}))' "$DIR" "$it" "$c"
   done
 done

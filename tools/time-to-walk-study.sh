@@ -28,7 +28,8 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VARIANT=${1:?variant: default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN joined by +}
+FEATURE_NAMES="plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN"
+VARIANT=${1:?variant: default, or $FEATURE_NAMES joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
 BIN=${BIN:-target/release/afrl}
@@ -37,7 +38,6 @@ DIR=runs/$RUN
 # The walking criterion, used both on the in-training evaluation and on the 100-robot check.
 SURVIVAL=0.95
 MIN_VX=0.4
-# A variant is "default" or features joined by "+": plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN.
 EXTRA=()
 if [ "$VARIANT" != default ]; then
   IFS=+ read -r -a FEATURES <<< "$VARIANT"
@@ -52,7 +52,7 @@ if [ "$VARIANT" != default ]; then
       actor-twins) EXTRA+=(--set ppo.mirror_critic=false) ;;
       table2from[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=table2 --set method.supervisor.start_iteration=${f#table2from}) ;;
       relaxfrom[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=relax-stagnant --set method.supervisor.start_iteration=${f#relaxfrom}) ;;
-      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN joined by +)" >&2; exit 2 ;;
+      *) echo "unknown feature '$f' in variant '$VARIANT' (default, or $FEATURE_NAMES joined by +)" >&2; exit 2 ;;
     esac
   done
 fi
@@ -106,12 +106,14 @@ cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"
 cpus = os.cpu_count()
 # VMs of one kind come with different CPUs (Intel with AVX-512, AMD with AVX2), which moves every time.
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
+sup = cfg.get("method", {}).get("supervisor", {})
+supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration")}} if sup.get("enabled") else {}
 print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
                   "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
                   "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
                   "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
                   "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
-                  **({"supervisor": {k: sup[k] for k in ("variant", "start_iteration")}} if (sup := cfg.get("method", {}).get("supervisor", {})).get("enabled") else {}),
+                  **supervisor,
                   "machine": f"{cpu}, {cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
 PY
     tail -1 runs/time-to-walk-study.jsonl
