@@ -13,7 +13,8 @@
 # bf16 or f32 (`ppo.backward_precision`), actor-twins (`ppo.mirror_critic = false`: the critic
 # learns on the collected transitions only), table2fromN or relaxfromN (the fuzzy supervisor on
 # from iteration N, `method.supervisor.variant` "table2" or "relax-stagnant"; before N the run is
-# the same run as without it).
+# the same run as without it), table2onplateau (the supervisor, Table 2, from the first plateau of
+# the in-training evaluation, `method.supervisor.start_on_plateau`; before it the same run).
 # The default of session 15 is robots512+buckets0 (= buckets0), that before session 15
 # plain+robots1024+buckets0. Runs go to
 # runs/ttw-VARIANT-sSEED ("+" written as "_"); rerunning after a kill resumes from the last
@@ -28,7 +29,7 @@
 # If those 100 miss it, the run goes on to the next evaluation that meets it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-FEATURE_NAMES="plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN"
+FEATURE_NAMES="plain, symmetry, mirror-loss, bucketsN, robotsN, bf16, f32, actor-twins, table2fromN, relaxfromN, table2onplateau"
 VARIANT=${1:?variant: default, or $FEATURE_NAMES joined by +}
 SEED=${2:?seed}
 MAX=${3:-1500}
@@ -51,6 +52,7 @@ if [ "$VARIANT" != default ]; then
       bf16|f32) EXTRA+=(--set ppo.backward_precision=$f) ;;
       actor-twins) EXTRA+=(--set ppo.mirror_critic=false) ;;
       table2from[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=table2 --set method.supervisor.start_iteration=${f#table2from}) ;;
+      table2onplateau) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=table2 --set method.supervisor.start_on_plateau=true) ;;
       relaxfrom[0-9]*) EXTRA+=(--set method.supervisor.enabled=true --set method.supervisor.variant=relax-stagnant --set method.supervisor.start_iteration=${f#relaxfrom}) ;;
       *) echo "unknown feature '$f' in variant '$VARIANT' (default, or $FEATURE_NAMES joined by +)" >&2; exit 2 ;;
     esac
@@ -107,7 +109,16 @@ cpus = os.cpu_count()
 # VMs of one kind come with different CPUs (Intel with AVX-512, AMD with AVX2), which moves every time.
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
 sup = cfg.get("method", {}).get("supervisor", {})
-supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration")}} if sup.get("enabled") else {}
+supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration", "start_on_plateau") if k in sup}} if sup.get("enabled") else {}
+if sup.get("start_on_plateau"):
+    # The first iteration the multipliers applied to (none: no plateau before the criterion).
+    def rows():
+        for l in open(path):
+            try:
+                yield json.loads(l)
+            except ValueError:  # a line torn by a kill
+                pass
+    supervisor["supervisor"]["supervised_from"] = next((r["iteration"] for r in rows() if r.get("Method/supervised") == 1.0), None)
 print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
                   "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
                   "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],

@@ -191,6 +191,12 @@ impl ConfigFile {
             SupervisorError::Config(c) => anyhow::Error::new(c.within("method.supervisor")),
             other => other.into(),
         })?;
+        let sup = &self.method.supervisor;
+        if sup.enabled && sup.start_on_plateau && self.train.eval.interval == 0 {
+            anyhow::bail!(
+                "method.supervisor.start_on_plateau = true reads the plateau from the in-training evaluation, but train.eval.interval = 0 turns it off; set train.eval.interval (e.g. 25)"
+            );
+        }
         self.method.terrain_controller.validate().map_err(|e| match e {
             TerrainControllerError::Config(c) => anyhow::Error::new(c.within("method.terrain_controller")),
             other => other.into(),

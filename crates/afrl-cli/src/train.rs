@@ -189,6 +189,19 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let mut learner = Learner::for_env(cfg.ppo.clone(), &task)?;
     learner.set_noise_stream(comm.rank());
     let (mut transitions_total, mut wall_before) = (0.0f64, 0.0f64);
+    // `method.supervisor.start_on_plateau`: the evaluations so far say whether the supervisor
+    // has started; a resumed run reads them back from its log.
+    let sup_cfg = &cfg.method.supervisor;
+    let plateau_rule = (sup_cfg.enabled && sup_cfg.start_on_plateau).then(|| sup_cfg.plateau_rule());
+    let plateau_keys = cfg.train.eval.terrains.first().map(|t| (format!("Eval/{t}/survival_rate"), format!("Eval/{t}/mean_vx_mps")));
+    let mut plateau = afrl_method::PlateauDetector::default();
+    let observe_plateau = |plateau: &mut afrl_method::PlateauDetector, iteration: u64, row: &dyn Fn(&str) -> Option<f64>| {
+        if let (Some(rule), Some((survival, speed))) = (&plateau_rule, &plateau_keys) {
+            if let (Some(s), Some(v)) = (row(survival), row(speed)) {
+                plateau.observe(rule, iteration, s, v);
+            }
+        }
+    };
     if let Some(ckpt) = &a.resume {
         resume(&mut learner, &mut task, ckpt, &run, comm).with_context(|| format!("resuming from {}", ckpt.display()))?;
         if lead {
@@ -198,6 +211,12 @@ pub fn run(a: TrainArgs) -> Result<()> {
                 if let Some(last) = rows.iter().rev().find(|r| r.get("iteration").and_then(|v| v.as_u64()) == Some(learner.iteration)) {
                     transitions_total = last.get("Train/transitions").and_then(|v| v.as_f64()).unwrap_or(0.0);
                     wall_before = last.get("Train/wall_time_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
+                }
+                for r in &rows {
+                    match r.get("iteration").and_then(|v| v.as_u64()) {
+                        Some(i) if i <= learner.iteration => observe_plateau(&mut plateau, i, &|k| r.get(k).and_then(|v| v.as_f64())),
+                        _ => {}
+                    }
                 }
             }
             truncate_log_after(&run.root.join("scalars.jsonl"), learner.iteration)?;
@@ -263,9 +282,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
     bar.set_position(start_it);
     let t0 = Instant::now();
     let mut saved_at = start_it;
+    // Only process 0 evaluates; every process must agree on the start.
+    let mut plateau_found = plateau_rule.is_some() && comm.any(plateau.found());
     while learner.iteration < total {
         set_linear_curriculum(&mut task, &cfg, learner.iteration);
-        task.supervise = learner.iteration >= cfg.method.supervisor.start_iteration;
+        task.supervise = learner.iteration >= cfg.method.supervisor.start_iteration && (plateau_rule.is_none() || plateau_found);
         if let Some(sup) = task.supervisor.as_mut() {
             // The rollout's exploration noise, so the stability index can discount it.
             let std = learner.std();
@@ -287,6 +308,22 @@ pub fn run(a: TrainArgs) -> Result<()> {
             let ev = &cfg.train.eval;
             if ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total) {
                 row.extend(evaluate_now(&learner, &cfg)?);
+                let before = plateau.found();
+                observe_plateau(&mut plateau, s.iteration, &|k| row.iter().find(|(name, _)| name == k).map(|(_, v)| *v));
+                if plateau.found() && !before {
+                    eprintln!(
+                        "plateau at iteration {}: standing since iteration {}, no gain over {:.3} m/s (iteration {}) in {} iterations; the supervisor's multipliers apply from iteration {}",
+                        s.iteration,
+                        plateau.standing_since.unwrap_or(0),
+                        plateau.best_mps,
+                        plateau.last_progress_at,
+                        s.iteration - plateau.last_progress_at,
+                        s.iteration + 1
+                    );
+                }
+            }
+            if plateau_rule.is_some() {
+                row.push(("Method/supervised".into(), task.supervise as u8 as f64));
             }
             log.log(s.iteration, &row)?;
             let msg = format!(
@@ -300,6 +337,9 @@ pub fn run(a: TrainArgs) -> Result<()> {
             }
             bar.set_message(msg);
             bar.set_position(learner.iteration);
+        }
+        if plateau_rule.is_some() {
+            plateau_found = comm.any(plateau.found());
         }
         if learner.iteration % t.save_interval == 0 || learner.iteration == total || interrupted {
             save(&learner, &task, &run, log.as_mut(), t.keep_checkpoints, comm)?;

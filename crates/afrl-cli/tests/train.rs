@@ -357,6 +357,58 @@ fn the_supervisor_waits_for_its_start_iteration() {
     assert!(m[2] != 1.0 && m[3] != 1.0, "{m:?}");
 }
 
+#[test]
+fn the_supervisor_starts_on_a_plateau_of_the_evaluation_and_a_resume_keeps_the_start() {
+    let runs = runs_dir("sup-plateau");
+    let with = |n: u64| {
+        let mut s = tiny(&runs, n);
+        s.extend(
+            [
+                "method.supervisor.enabled=true",
+                "method.supervisor.start_on_plateau=true",
+                "train.eval.interval=1",
+                "train.eval.robots=2",
+                "train.eval.seconds=0.5",
+                // Standing from the first evaluation, no speed counts as progress: the plateau is
+                // found at the evaluation after iteration 1 + 2.
+                "method.supervisor.plateau_min_survival=0",
+                "method.supervisor.plateau_min_gain_mps=100",
+                "method.supervisor.plateau_iterations=2",
+            ]
+            .map(String::from),
+        );
+        s
+    };
+    let (code, _, err) = train(&with(5), &["--run-name", "straight"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("plateau at iteration 3") && err.contains("apply from iteration 4"), "{err}");
+    let rows = numbers(&runs.join("straight"));
+    let supervised: Vec<f64> = rows.iter().map(|r| r["Method/supervised"].as_f64().unwrap()).collect();
+    assert_eq!(supervised, [0.0, 0.0, 0.0, 1.0, 1.0]);
+    let m: Vec<f64> = rows.iter().map(|r| r["Method/penalty_multiplier"].as_f64().unwrap()).collect();
+    assert!(m[..3].iter().all(|&v| v == 1.0) && m[3..].iter().all(|&v| v != 1.0), "{m:?}");
+    // A resume after the evaluations that stood but before the plateau reads them back from the
+    // log and finds it at the same evaluation.
+    let (code, _, err) = train(&with(2), &["--run-name", "split"]);
+    assert_eq!(code, 0, "{err}");
+    let ckpt = runs.join("split/checkpoints/model_2.safetensors");
+    let (code, _, err) = train(&["train.iterations=5".into()], &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let split = numbers(&runs.join("split"));
+    let without_eval_time = |rows: &[serde_json::Map<String, serde_json::Value>]| -> Vec<_> {
+        rows.iter().map(|r| r.iter().filter(|(k, _)| k.as_str() != "Eval/seconds").map(|(k, v)| (k.clone(), v.clone())).collect::<Vec<_>>()).collect()
+    };
+    assert_eq!(without_eval_time(&rows), without_eval_time(&split), "2 + resume + 3 iterations equal 5 straight");
+    // Without the in-training evaluation there is nothing to read a plateau from.
+    let mut no_eval = with(1);
+    no_eval.push("train.eval.interval=0".into());
+    let (code, _, err) = train(&no_eval, &["--run-name", "bad"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("method.supervisor.start_on_plateau") && err.contains("train.eval.interval"), "{err}");
+    assert!(!runs.join("bad").exists(), "a rejected config leaves no run directory");
+    let _ = std::fs::remove_dir_all(&runs);
+}
+
 /// A two-phase pipeline in `dir`: phase 1 fresh on a flat tile with the terrain controller,
 /// phase 2 from phase 1 on low stairs with both controllers.
 fn two_phase_pipeline(dir: &Path) -> PathBuf {

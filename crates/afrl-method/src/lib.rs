@@ -10,7 +10,9 @@
 
 pub mod supervisor;
 pub mod phases;
+pub mod plateau;
 pub mod terrain;
 
 pub use supervisor::{StabilitySupervisor, SupervisorConfig, SupervisorError, SupervisorState, SupervisorVariant};
+pub use plateau::{PlateauDetector, PlateauRule};
 pub use terrain::{TerrainController, TerrainControllerConfig, TerrainControllerError};

@@ -21,6 +21,16 @@ pub struct SupervisorConfig {
     /// Training iteration from which the multipliers are applied (before it they stay 1 while the
     /// inputs are still tracked), e.g. after the exploration noise has come down.
     pub start_iteration: u64,
+    /// Start the multipliers (not before `start_iteration`) only once the in-training
+    /// evaluation shows a plateau: its robots stand (survival ≥ `plateau_min_survival` on the
+    /// first of `train.eval.terrains`) and their forward speed has not risen by more than
+    /// `plateau_min_gain_mps` over its best for `plateau_iterations` (see `plateau`). Needs
+    /// `train.eval.interval` > 0.
+    pub start_on_plateau: bool,
+    pub plateau_min_survival: f64,
+    /// m/s.
+    pub plateau_min_gain_mps: f64,
+    pub plateau_iterations: u64,
     /// Vibration that PPO's exploration noise itself causes, per unit of action-noise variance
     /// ((rad/s²)² per std²): the stability index reads only the vibration beyond
     /// this × std², so exploration is not mistaken for shaking. 0: no discount (the raw
@@ -51,6 +61,10 @@ impl Default for SupervisorConfig {
             stability_time_constant_s: 0.25,
             vibration_ref: 2.0e4,
             start_iteration: 0,
+            start_on_plateau: false,
+            plateau_min_survival: 0.95,
+            plateau_min_gain_mps: 0.05,
+            plateau_iterations: 150,
             noise_vibration_per_std2: NOISE_VIBRATION_PER_STD2,
             variant: SupervisorVariant::Table2,
         }
@@ -81,7 +95,15 @@ impl SupervisorConfig {
         positive("stability_time_constant_s", self.stability_time_constant_s)?;
         positive("vibration_ref", self.vibration_ref)?;
         non_negative("noise_vibration_per_std2", self.noise_vibration_per_std2)?;
+        afrl_validate::require((0.0..=1.0).contains(&self.plateau_min_survival), "plateau_min_survival", self.plateau_min_survival, "must be in [0, 1]")?;
+        non_negative("plateau_min_gain_mps", self.plateau_min_gain_mps)?;
+        afrl_validate::at_least_one("plateau_iterations", self.plateau_iterations as usize)?;
         Ok(())
+    }
+
+    /// The plateau rule's settings.
+    pub fn plateau_rule(&self) -> crate::plateau::PlateauRule {
+        crate::plateau::PlateauRule { min_survival: self.plateau_min_survival, min_gain_mps: self.plateau_min_gain_mps, iterations: self.plateau_iterations }
     }
 }
 
