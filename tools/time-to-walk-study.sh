@@ -110,7 +110,7 @@ cpus = os.cpu_count()
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
 sup = cfg.get("method", {}).get("supervisor", {})
 supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration", "start_on_plateau") if k in sup}} if sup.get("enabled") else {}
-if sup.get("start_on_plateau"):
+if sup.get("enabled") and sup.get("start_on_plateau"):
     # The first iteration the multipliers applied to (none: no plateau before the criterion).
     def rows():
         for l in open(path):
