@@ -102,7 +102,14 @@ while :; do
     python3 - "$DIR/scalars.jsonl" "$met" "$VARIANT" "$SEED" "$RUN" "$play" >> runs/time-to-walk-study.jsonl <<'PY'
 import json, os, platform, sys, tomllib
 path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
-row = next(json.loads(l) for l in open(path) if json.loads(l).get("iteration") == it)
+def parsed(lines):
+    for l in lines:
+        try:
+            yield json.loads(l)
+        except ValueError:  # a line torn by a kill
+            pass
+rows = list(parsed(open(path)))
+row = next(r for r in rows if r.get("iteration") == it)
 # What the run used, from the config it wrote (the variant's name does not say what "default" was).
 cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))
 cpus = os.cpu_count()
@@ -112,13 +119,7 @@ sup = cfg.get("method", {}).get("supervisor", {})
 supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration", "start_on_plateau") if k in sup}} if sup.get("enabled") else {}
 if sup.get("enabled") and sup.get("start_on_plateau"):
     # The first iteration the multipliers applied to (none: no plateau before the criterion).
-    def rows():
-        for l in open(path):
-            try:
-                yield json.loads(l)
-            except ValueError:  # a line torn by a kill
-                pass
-    supervisor["supervisor"]["supervised_from"] = next((r["iteration"] for r in rows() if r.get("Method/supervised") == 1.0), None)
+    supervisor["supervisor"]["supervised_from"] = next((r["iteration"] for r in rows if r.get("Method/supervised") == 1.0), None)
 print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
                   "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
                   "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],

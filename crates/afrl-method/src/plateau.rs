@@ -12,8 +12,6 @@
 //!
 //! The detector knows only numbers: iterations, a survival rate and a speed per evaluation.
 
-use serde::{Deserialize, Serialize};
-
 /// The rule's settings (part of `[method.supervisor]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlateauRule {
@@ -27,7 +25,7 @@ pub struct PlateauRule {
 }
 
 /// What the detector has seen, evaluation by evaluation.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct PlateauDetector {
     /// Iteration of the first evaluation that stood.
     pub standing_since: Option<u64>,
