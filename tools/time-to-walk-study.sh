@@ -21,7 +21,9 @@
 # checkpoint. A rerun's MAX_ITERATIONS replaces the run's limit, so rerunning with a larger one
 # extends a run that missed the criterion (its wall time goes on from the run's last logged row).
 # One JSON line per run is appended to runs/time-to-walk-study.jsonl (the rows of
-# docs/results/training-speed.json).
+# docs/results/training-speed.json). A run that uses up MAX_ITERATIONS without meeting the
+# criterion gets one too, with null times and `not_met` (how far it got, and its fastest
+# evaluation with the robots standing), and the script exits 1.
 #
 # The criterion: survival >= 0.95 and mean forward speed >= 0.4 m/s at command 0.5 m/s, 20 s,
 # nominal robots. In training it is evaluated every 25 iterations on 20 robots (about 4 % of the
@@ -79,6 +81,50 @@ for line in open(sys.argv[1]):
 PY
 }
 
+# One JSON line for runs/time-to-walk-study.jsonl: $1 the iteration that met the criterion and $2
+# its 100-robot play, or "-" and "null" for a run that used up its iterations without meeting it.
+study_row() {
+  python3 - "$DIR/scalars.jsonl" "$1" "$VARIANT" "$SEED" "$RUN" "$2" "$SURVIVAL" >> runs/time-to-walk-study.jsonl <<'PY'
+import json, os, platform, sys, tomllib
+path, variant, seed, run, play = sys.argv[1], sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
+it = None if sys.argv[2] == "-" else int(sys.argv[2])
+def parsed(lines):
+    for l in lines:
+        try:
+            yield json.loads(l)
+        except ValueError:  # a line torn by a kill
+            pass
+rows = list(parsed(open(path)))
+row = next(r for r in rows if r.get("iteration") == it) if it is not None else None
+# What the run used, from the config it wrote (the variant's name does not say what "default" was).
+cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))
+cpus = os.cpu_count()
+not_met = {}
+if it is None:
+    # How far the run got, and its best evaluation, so a miss is a row too.
+    last = rows[-1]
+    standing = [r for r in rows if r.get("Eval/plane/survival_rate", -1) >= float(sys.argv[7])]
+    best = max(standing, key=lambda r: r["Eval/plane/mean_vx_mps"], default=None)
+    not_met = {"not_met": {"iterations": last["iteration"], "transitions": last["Train/transitions"], "minutes": round(last["Train/wall_time_s"] / 60.0, 2),
+                           "best_standing_evaluation": best and {"iteration": best["iteration"], "survival_rate": best["Eval/plane/survival_rate"], "mean_vx_mps": best["Eval/plane/mean_vx_mps"]}}}
+# VMs of one kind come with different CPUs (Intel with AVX-512, AMD with AVX2), which moves every time.
+cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
+sup = cfg.get("method", {}).get("supervisor", {})
+supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration", "start_on_plateau") if k in sup}} if sup.get("enabled") else {}
+if sup.get("enabled") and sup.get("start_on_plateau"):
+    # The first iteration the multipliers applied to (none: no plateau before the criterion).
+    supervisor["supervisor"]["supervised_from"] = next((r["iteration"] for r in rows if r.get("Method/supervised") == 1.0), None)
+print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
+                  "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
+                  "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it,
+                  "transitions_to_criterion": row and row["Train/transitions"],
+                  "minutes_to_criterion": row and round(row["Train/wall_time_s"] / 60.0, 2),
+                  "play_100": play and {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
+                  **supervisor, **not_met,
+                  "machine": f"{cpu}, {cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
+PY
+}
+
 after=0
 while :; do
   latest=$(ls "$DIR"/checkpoints/model_*.safetensors 2>/dev/null | sed 's/.*model_\([0-9]*\)\.safetensors/\1/' | sort -n | tail -1 || true)
@@ -96,38 +142,13 @@ while :; do
   done
   wait $pid || true
   [ -z "$met" ] && met=$(first_met $after)
-  if [ -z "$met" ]; then echo "$RUN: criterion not met in $MAX iterations" >&2; exit 1; fi
+  if [ -z "$met" ]; then
+    study_row - null
+    echo "$RUN: criterion not met in $MAX iterations" >&2; exit 1
+  fi
   play=$("$BIN" play --policy "$DIR/checkpoints/model_$met.safetensors" --cmd 0.5,0,0 --seconds 20 --robots 100 --json)
   if python3 -c 'import json,sys; p=json.loads(sys.argv[1]); sys.exit(0 if p["survival_rate"]>=float(sys.argv[2]) and p["mean_vx_mps"]>=float(sys.argv[3]) else 1)' "$play" "$SURVIVAL" "$MIN_VX"; then
-    python3 - "$DIR/scalars.jsonl" "$met" "$VARIANT" "$SEED" "$RUN" "$play" >> runs/time-to-walk-study.jsonl <<'PY'
-import json, os, platform, sys, tomllib
-path, it, variant, seed, run, play = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5], json.loads(sys.argv[6])
-def parsed(lines):
-    for l in lines:
-        try:
-            yield json.loads(l)
-        except ValueError:  # a line torn by a kill
-            pass
-rows = list(parsed(open(path)))
-row = next(r for r in rows if r.get("iteration") == it)
-# What the run used, from the config it wrote (the variant's name does not say what "default" was).
-cfg = tomllib.load(open(os.path.join(os.path.dirname(path), "config.toml"), "rb"))
-cpus = os.cpu_count()
-# VMs of one kind come with different CPUs (Intel with AVX-512, AMD with AVX2), which moves every time.
-cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor() or "unknown CPU")
-sup = cfg.get("method", {}).get("supervisor", {})
-supervisor = {"supervisor": {k: sup[k] for k in ("variant", "start_iteration", "start_on_plateau") if k in sup}} if sup.get("enabled") else {}
-if sup.get("enabled") and sup.get("start_on_plateau"):
-    # The first iteration the multipliers applied to (none: no plateau before the criterion).
-    supervisor["supervisor"]["supervised_from"] = next((r["iteration"] for r in rows if r.get("Method/supervised") == 1.0), None)
-print(json.dumps({"run": run, "seed": seed, "variant": variant, "symmetry": cfg["ppo"]["symmetry"],
-                  "buckets": cfg["env"]["domain_rand"]["buckets"], "default_config": variant == "default",
-                  "robots": cfg["train"]["num_robots"], "iteration_to_criterion": it, "transitions_to_criterion": row["Train/transitions"],
-                  "minutes_to_criterion": round(row["Train/wall_time_s"] / 60.0, 2),
-                  "play_100": {k: play[k] for k in ("survival_rate", "mean_vx_mps")},
-                  **supervisor,
-                  "machine": f"{cpu}, {cpus} logical CPUs, {platform.system()} {platform.machine()}, idle but for this run"}))
-PY
+    study_row "$met" "$play"
     tail -1 runs/time-to-walk-study.jsonl
     exit 0
   fi

@@ -354,7 +354,10 @@ mod tests {
                     assert!(text.lines().any(|l| l.trim_start().starts_with("symmetry")), "{} leaves ppo.symmetry to the task default", p.display());
                     assert!(text.lines().any(|l| l.trim_start().starts_with("num_robots")), "{} leaves train.num_robots to the default", p.display());
                     let cfg = load(Some(&p)).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
-                    assert_eq!(cfg.train.num_robots, 1024, "{}", p.display());
+                    // The plateau recipe's runs (sessions 24-25) trained with the task default of
+                    // 512 robots; every older config's runs used 1024.
+                    let recorded = if p.ends_with("g1-flat-plateau.toml") { 512 } else { 1024 };
+                    assert_eq!(cfg.train.num_robots, recorded, "{}", p.display());
                     if matches!(cfg.env.terrain.parsed_spec(), Ok(afrl_terrain::TerrainSpec::Plane)) {
                         assert!(text.lines().any(|l| l.trim_start().starts_with("buckets")), "{} leaves env.domain_rand.buckets to the task default", p.display());
                     }

@@ -298,6 +298,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
         transitions_total += s.transitions as f64;
         let wall = wall_before + t0.elapsed().as_secs_f64();
         let interrupted = comm.any(stop.load(Ordering::SeqCst));
+        let ev = &cfg.train.eval;
+        let evaluated = ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total);
         if let Some(log) = log.as_mut() {
             let mut row = scalars(&s, transitions_total, wall);
             row.push(("Perf/physics_time".into(), physics_seconds));
@@ -305,8 +307,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
                 row.push(("Perf/processes".into(), k as f64));
                 row.push(("Perf/collective_time".into(), comm.seconds() - comm_before));
             }
-            let ev = &cfg.train.eval;
-            if ev.interval > 0 && (s.iteration % ev.interval == 0 || s.iteration == total) {
+            if evaluated {
                 row.extend(evaluate_now(&learner, &cfg)?);
                 let before = plateau.found();
                 observe_plateau(&mut plateau, s.iteration, &|k| row.iter().find(|(name, _)| name == k).map(|(_, v)| *v));
@@ -338,7 +339,9 @@ pub fn run(a: TrainArgs) -> Result<()> {
             bar.set_message(msg);
             bar.set_position(learner.iteration);
         }
-        if plateau_rule.is_some() {
+        // A plateau can only be found at an evaluation, and once found it stays found, so the
+        // processes need to agree only then (every process knows which iterations evaluate).
+        if plateau_rule.is_some() && evaluated && !plateau_found {
             plateau_found = comm.any(plateau.found());
         }
         if learner.iteration % t.save_interval == 0 || learner.iteration == total || interrupted {

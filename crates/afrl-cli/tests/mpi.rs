@@ -87,6 +87,45 @@ fn two_processes_train_checkpoint_and_resume_exactly() {
 }
 
 #[test]
+fn two_processes_start_the_supervisor_on_the_plateau_together() {
+    // Only process 0 evaluates; the processes agree on the start at evaluations only, so with
+    // evaluations every 2 iterations a disagreement would leave the job hanging or failing.
+    let dir = tmp("plateau");
+    let runs = dir.join("runs");
+    let exe = env!("CARGO_BIN_EXE_afrl");
+    let mut args: Vec<String> = ["train", "--run-name", "p", "--quiet"].iter().map(|s| s.to_string()).collect();
+    for kv in [
+        format!("train.runs_dir={}", runs.display()),
+        "train.num_robots=64".into(),
+        "env.threads=1".into(),
+        "train.iterations=6".into(),
+        "train.eval.interval=2".into(),
+        "train.eval.robots=2".into(),
+        "train.eval.seconds=0.5".into(),
+        "method.supervisor.enabled=true".into(),
+        "method.supervisor.start_on_plateau=true".into(),
+        // Standing from the first evaluation (2), no speed counts as progress: the plateau is
+        // found at the evaluation after 2 + 2 iterations.
+        "method.supervisor.plateau_min_survival=0".into(),
+        "method.supervisor.plateau_min_gain_mps=100".into(),
+        "method.supervisor.plateau_iterations=2".into(),
+    ] {
+        args.push("--set".into());
+        args.push(kv);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, out, err) = mpirun(2, exe, &refs);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert_eq!(err.matches("plateau at iteration").count(), 1, "{err}");
+    assert!(err.contains("plateau at iteration 4") && err.contains("apply from iteration 5"), "{err}");
+    let rows = rows(&runs.join("p"));
+    let supervised: Vec<f64> = rows.iter().map(|r| r["Method/supervised"].as_f64().unwrap()).collect();
+    assert_eq!(supervised, [0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
+    let m: Vec<f64> = rows.iter().map(|r| r["Method/penalty_multiplier"].as_f64().unwrap()).collect();
+    assert!(m[..4].iter().all(|&v| v == 1.0) && m[4..].iter().all(|&v| v != 1.0), "{m:?}");
+}
+
+#[test]
 fn an_error_in_one_process_ends_the_whole_job_with_its_message() {
     let dir = tmp("fail");
     let runs = format!("train.runs_dir={}", dir.display());
