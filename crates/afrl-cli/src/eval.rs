@@ -76,11 +76,12 @@ fn reachable_steps(cfg: &afrl_sim::EnvConfig) -> f64 {
     (((g.tile_size - g.platform_size) / 2.0) / g.step_width).floor().max(1.0)
 }
 
-/// SHA-256 (first 16 hex digits) of a policy file and, if given, its config file.
-fn fingerprint(policy: &std::path::Path, config: Option<&std::path::Path>) -> Result<String> {
+/// SHA-256 (first 16 hex digits) of the files' contents, in order (a policy, then its config:
+/// the cache keys of `report` and `ablate` depend on that order).
+fn fingerprint_files(files: &[&std::path::Path]) -> Result<String> {
     use sha2::Digest;
     let mut h = sha2::Sha256::new();
-    for p in std::iter::once(policy).chain(config) {
+    for &p in files {
         h.update(std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?);
         h.update([0u8]);
     }
@@ -106,10 +107,17 @@ impl EvalCache {
     /// the files' contents, so a policy retrained into the same path is evaluated again instead
     /// of being shown with its predecessor's numbers.
     pub fn get_or_evaluate(&mut self, key: &str, spec: &EvalSpec, what: &str) -> Result<&serde_json::Value> {
-        let key = &format!("{key}|{}", fingerprint(&spec.policy, spec.config.as_deref())?);
+        let files: Vec<&std::path::Path> = std::iter::once(spec.policy.as_path()).chain(spec.config.as_deref()).collect();
+        self.get_or_compute(key, &files, what, || evaluate(spec))
+    }
+
+    /// The same for any measurement whose result depends on `files` (policy, configs, models):
+    /// `compute` runs only when nothing is stored under `key` and those files' contents.
+    pub fn get_or_compute(&mut self, key: &str, files: &[&std::path::Path], what: &str, compute: impl FnOnce() -> Result<serde_json::Value>) -> Result<&serde_json::Value> {
+        let key = &format!("{key}|{}", fingerprint_files(files)?);
         if !self.entries.contains_key(key) {
             eprintln!("evaluating {what}");
-            let r = evaluate(spec).map_err(|e| e.context(format!("evaluating {what}")))?;
+            let r = compute().map_err(|e| e.context(format!("evaluating {what}")))?;
             self.entries.insert(key.to_string(), r);
             std::fs::write(&self.path, serde_json::to_string_pretty(&self.entries)?)?;
         }
@@ -255,7 +263,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
 
 #[cfg(test)]
 mod cache_tests {
-    use super::fingerprint;
+    use super::fingerprint_files;
 
     #[test]
     fn the_fingerprint_follows_the_files_contents_not_their_paths() {
@@ -264,11 +272,11 @@ mod cache_tests {
         let (p, c) = (dir.join("policy.safetensors"), dir.join("config.toml"));
         std::fs::write(&p, b"weights of the first run").unwrap();
         std::fs::write(&c, b"[env]").unwrap();
-        let first = fingerprint(&p, Some(&c)).unwrap();
-        assert_eq!(first, fingerprint(&p, Some(&c)).unwrap());
-        assert_ne!(first, fingerprint(&p, None).unwrap(), "the config is part of it");
+        let first = fingerprint_files(&[p.as_path(), c.as_path()]).unwrap();
+        assert_eq!(first, fingerprint_files(&[p.as_path(), c.as_path()]).unwrap());
+        assert_ne!(first, fingerprint_files(&[p.as_path()]).unwrap(), "the config is part of it");
         std::fs::write(&p, b"weights of a retrained run").unwrap();
-        assert_ne!(first, fingerprint(&p, Some(&c)).unwrap(), "a retrained policy at the same path is another entry");
-        assert!(fingerprint(&dir.join("missing"), None).unwrap_err().to_string().contains("missing"));
+        assert_ne!(first, fingerprint_files(&[p.as_path(), c.as_path()]).unwrap(), "a retrained policy at the same path is another entry");
+        assert!(fingerprint_files(&[dir.join("missing").as_path()]).unwrap_err().to_string().contains("missing"));
     }
 }

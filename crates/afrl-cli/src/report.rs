@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct ReportArgs {
-    /// Report file (TOML): [[policy]], [[table]], [[frames]], [fuzzy], [ablation]; paths relative to it; see configs/reports/project.toml.
+    /// Report file (TOML): [[policy]], [[table]], [[sim2sim]], [[frames]], [fuzzy], [ablation]; paths relative to it; see configs/reports/project.toml.
     #[arg(long)]
     config: PathBuf,
     /// Folder for REPORT.md and its PNGs.
@@ -35,6 +35,8 @@ struct ReportFile {
     policy: Vec<PolicyEntry>,
     #[serde(default)]
     table: Vec<Table>,
+    #[serde(default)]
+    sim2sim: Vec<Sim2SimTable>,
     #[serde(default)]
     frames: Vec<Frames>,
     #[serde(default)]
@@ -92,6 +94,57 @@ struct Table {
     stairs: afrl_sim::ground::StairsGeometry,
 }
 
+/// Policies run outside afrl's env: `afrl sim2sim` in another MJCF under Unitree's deploy loop,
+/// on the plane or box stairs (vertical risers) built of geoms, from seeded starts.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Sim2SimTable {
+    title: String,
+    /// Deploy YAML in Unitree's deploy_mujoco format (its dt, decimation, gains, scales).
+    deploy_yaml: PathBuf,
+    /// The MJCF. Unitree's description is not part of the repository: where this file is
+    /// missing, the report says so in place of the table instead of failing.
+    xml: PathBuf,
+    /// Drop mesh assets and geoms (descriptions shipped without their meshes).
+    #[serde(default)]
+    strip_meshes: bool,
+    /// `afrl sim2sim --terrain` specs: plane, stairs:H, stairs-down:H, ...
+    terrains: Vec<String>,
+    /// Policy names (default: all).
+    #[serde(default)]
+    policies: Vec<String>,
+    #[serde(default = "sim2sim_trials")]
+    trials: usize,
+    #[serde(default = "sim2sim_seconds")]
+    seconds: f64,
+}
+
+fn sim2sim_trials() -> usize {
+    10
+}
+
+fn sim2sim_seconds() -> f64 {
+    20.0
+}
+
+/// Steps of each box staircase in the sim2sim tables (`afrl sim2sim --stair-steps`).
+const SIM2SIM_STAIR_STEPS: i64 = 10;
+
+/// A sim2sim cell: upright trials, then the mean speed on flat ground, or on stairs the mean
+/// steps climbed (descended, on the way down) and the trials that took the whole flight.
+fn sim2sim_cell(r: &serde_json::Value) -> String {
+    let per = r["per_trial"].as_array().map(Vec::as_slice).unwrap_or_default();
+    let n = per.len();
+    let upright = per.iter().filter(|t| t["fell"] == false).count();
+    match r["mean_steps_climbed"].as_f64() {
+        Some(steps) => {
+            let all = per.iter().filter(|t| t["steps_climbed"].as_i64().is_some_and(|s| s.abs() >= SIM2SIM_STAIR_STEPS)).count();
+            format!("{upright}/{n} · {:.1} · {all}/{n}", steps.abs())
+        }
+        None => format!("{upright}/{n} · {:.2} m/s", r["mean_vx_mps"].as_f64().unwrap_or(f64::NAN)),
+    }
+}
+
 /// The `--stairs` argument of a table's evaluations. Heightfield tables keep the cache keys
 /// they had before tables could say which stairs (every evaluation then ran on heightfields).
 fn stairs_arg(stairs: afrl_sim::ground::StairsGeometry) -> &'static str {
@@ -125,6 +178,10 @@ struct Frames {
     width: usize,
     #[serde(default = "frame_height")]
     height: usize,
+    /// Env config of the rollout (`afrl render --config`), e.g. a slab-trained policy's own, so
+    /// that its stairs are drawn as the slabs it climbs. Default: render's own env.
+    #[serde(default)]
+    config: Option<PathBuf>,
 }
 
 fn frame_width() -> usize {
@@ -208,6 +265,11 @@ pub fn run(a: ReportArgs) -> Result<()> {
         p.config.as_mut().map(rel);
     }
     f.fuzzy.iter_mut().flat_map(|z| z.files.iter_mut()).for_each(rel);
+    f.frames.iter_mut().filter_map(|fr| fr.config.as_mut()).for_each(rel);
+    for t in f.sim2sim.iter_mut() {
+        rel(&mut t.deploy_yaml);
+        rel(&mut t.xml);
+    }
     if let Some(ab) = f.ablation.as_mut() {
         rel(&mut ab.dir);
     }
@@ -232,8 +294,33 @@ pub fn run(a: ReportArgs) -> Result<()> {
             bail!("{} does not exist", p.display());
         }
     }
+    for t in &f.sim2sim {
+        if let Some(n) = t.policies.iter().find(|n| !policies.contains_key(n.as_str())) {
+            bail!("sim2sim table `{}`: no policy named `{n}`", t.title);
+        }
+        if !t.deploy_yaml.is_file() {
+            bail!("sim2sim table `{}`: deploy YAML {} does not exist", t.title, t.deploy_yaml.display());
+        }
+        if t.trials == 0 || !(t.seconds > 0.0 && t.seconds.is_finite()) {
+            bail!("sim2sim table `{}`: trials must be at least 1 and seconds positive (got {} and {})", t.title, t.trials, t.seconds);
+        }
+        for terrain in &t.terrains {
+            terrain.parse::<afrl_terrain::TerrainSpec>().map_err(|e| anyhow::anyhow!("sim2sim table `{}`: terrain `{terrain}`: {e}", t.title))?;
+        }
+        if !t.xml.is_file() {
+            eprintln!("note: sim2sim table `{}`: {} does not exist here; the report will say so in its place", t.title, t.xml.display());
+        }
+    }
+    for fr in &f.frames {
+        if !policies.contains_key(fr.policy.as_str()) {
+            bail!("frames: no policy named `{}`", fr.policy);
+        }
+        if let Some(c) = fr.config.as_ref().filter(|c| !c.is_file()) {
+            bail!("frames of `{}` on {}: config {} does not exist", fr.policy, fr.terrain, c.display());
+        }
+    }
     if a.check {
-        println!("{}: {} policies, {} tables, valid", a.config.display(), f.policy.len(), f.table.len());
+        println!("{}: {} policies, {} tables, {} sim2sim tables, valid", a.config.display(), f.policy.len(), f.table.len(), f.sim2sim.len());
         return Ok(());
     }
     let out = a.out.clone().expect("clap requires --out without --check");
@@ -281,6 +368,45 @@ pub fn run(a: ReportArgs) -> Result<()> {
         }
         if let Some(paper) = &t.paper {
             writeln!(md, "\nThe paper reports (not measured here): {paper}")?;
+        }
+    }
+
+    // Outside afrl's env: other MJCFs under Unitree's deploy loop.
+    for t in &f.sim2sim {
+        writeln!(md, "\n## {}\n", t.title)?;
+        let stairs = t.terrains.iter().any(|x| x.contains("stairs"));
+        let what = if stairs {
+            format!("Box stairs of {SIM2SIM_STAIR_STEPS} steps (vertical risers, treads 0.31 m). Each cell: trials upright for the whole {} s · mean steps climbed (descended on the way down; on the plane, the mean forward speed) · trials that took all {SIM2SIM_STAIR_STEPS}", t.seconds)
+        } else {
+            format!("Each cell: trials upright for the whole {} s · mean forward speed", t.seconds)
+        };
+        writeln!(md, "`afrl sim2sim --deploy-yaml {} --xml {}{} --policy P --terrain T --stair-steps {SIM2SIM_STAIR_STEPS} --cmd 0.5,0,0 --seconds {} --trials {} --json`. Trial 0 starts from the model's reference pose, each later one from a seeded offset of the start (x within half a tread, y ±0.3 m, yaw ±0.2 rad). {what}.\n", t.deploy_yaml.display(), t.xml.display(), if t.strip_meshes { " --strip-meshes" } else { "" }, t.seconds, t.trials)?;
+        if !t.xml.is_file() {
+            writeln!(md, "(Not measured: {} does not exist on this machine.)", t.xml.display())?;
+            continue;
+        }
+        let names: Vec<&str> = if t.policies.is_empty() { f.policy.iter().map(|p| p.name.as_str()).collect() } else { t.policies.iter().map(|s| s.as_str()).collect() };
+        writeln!(md, "| policy |{}\n|---|{}", t.terrains.iter().map(|x| format!(" {x} |")).collect::<String>(), "---|".repeat(t.terrains.len()))?;
+        for n in names {
+            let p = policies[n];
+            let mut row = format!("| {n} |");
+            for terrain in &t.terrains {
+                let policy = p.path.display().to_string();
+                let (seconds, trials) = (t.seconds.to_string(), t.trials.to_string());
+                let steps = SIM2SIM_STAIR_STEPS.to_string();
+                let mut args = vec!["sim2sim", "--deploy-yaml", t.deploy_yaml.to_str().context("deploy YAML path")?, "--xml", t.xml.to_str().context("xml path")?, "--policy", &policy, "--terrain", terrain, "--stair-steps", &steps, "--cmd", "0.5,0,0", "--seconds", &seconds, "--trials", &trials, "--json"];
+                if t.strip_meshes {
+                    args.push("--strip-meshes");
+                }
+                let key = format!("sim2sim|{}", args[1..].join(" "));
+                let files = [p.path.as_path(), t.deploy_yaml.as_path(), t.xml.as_path()];
+                let r = cache.get_or_compute(&key, &files, &format!("{n} in {} on {terrain}", t.xml.display()), || {
+                    let out = afrl(&args)?;
+                    serde_json::from_str(out.trim()).with_context(|| format!("afrl {}: not one JSON object", args.join(" ")))
+                })?;
+                row.push_str(&format!(" {} |", sim2sim_cell(r)));
+            }
+            writeln!(md, "{row}")?;
         }
     }
 
@@ -355,7 +481,11 @@ pub fn run(a: ReportArgs) -> Result<()> {
             let p = policies.get(fr.policy.as_str()).with_context(|| format!("frames: no policy named `{}`", fr.policy))?;
             let ext = if fr.gif { "gif" } else { "png" };
             let file = format!("robot-{}-{}.{ext}", slug(&fr.policy), slug(&fr.terrain));
-            let args = ["render", "--policy", &p.path.display().to_string(), "--terrain", &fr.terrain, "--seconds", &fr.seconds.to_string(), "--width", &fr.width.to_string(), "--height", &fr.height.to_string(), "--out", &out_dir.join(&file).display().to_string()];
+            let mut args: Vec<String> = ["render", "--policy", &p.path.display().to_string(), "--terrain", &fr.terrain, "--seconds", &fr.seconds.to_string(), "--width", &fr.width.to_string(), "--height", &fr.height.to_string(), "--out", &out_dir.join(&file).display().to_string()].map(String::from).into();
+            if let Some(c) = &fr.config {
+                args.extend(["--config".to_string(), c.display().to_string()]);
+            }
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
             match afrl(&args) {
                 Ok(_) => writeln!(md, "![{} on {}]({file})\n\n{} on `{}`, {} s at 0.5 m/s: `afrl {}`.\n", fr.policy, fr.terrain, fr.policy, fr.terrain, fr.seconds, args.join(" "))?,
                 Err(e) => writeln!(md, "(No picture of {} on {}: {e})\n", fr.policy, fr.terrain)?,
