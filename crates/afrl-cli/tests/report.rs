@@ -7,6 +7,18 @@ fn repo(rel: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel).display().to_string()
 }
 
+/// Writes `cfg` as `dir/report.toml` and runs `afrl report` on it into `dir/out`; checks that it
+/// succeeded and returns REPORT.md's text and the command's stderr.
+fn report(dir: &Path, cfg: &str) -> (String, String) {
+    let file = dir.join("report.toml");
+    std::fs::write(&file, cfg).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_afrl")).args(["report", "--config", file.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    (std::fs::read_to_string(out.join("REPORT.md")).unwrap(), err)
+}
+
 #[test]
 fn report_writes_tables_curves_plots_and_reuses_evaluations() {
     let d: PathBuf = std::env::temp_dir().join(format!("afrl-report-test-{}", std::process::id()));
@@ -45,14 +57,8 @@ dir = "{missing}"
         fll = repo("crates/afrl-fuzzy/controllers/stability_supervisor.fll"),
         missing = d.join("no-ablation").display(),
     );
-    let file = d.join("report.toml");
-    std::fs::write(&file, cfg).unwrap();
     let out = d.join("out");
-    let run = || Command::new(env!("CARGO_BIN_EXE_afrl")).args(["report", "--config", file.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
-    let o = run();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let (md, err) = report(&d, &cfg);
     assert!(md.contains("| policy | plane (nominal) | plane (randomized) | stairs:0.05 (nominal) | stairs:0.05 (randomized) |"), "{md}");
     // The walker stands on a plane for one second: 100 % in both conditions.
     assert!(md.contains("| walker | 100 ± 0 % /"), "{md}");
@@ -66,10 +72,8 @@ dir = "{missing}"
     assert!(md.contains("--conditions C --stairs heightfield`"), "{md}");
     assert_eq!(err.matches("evaluating").count(), 5, "{err}");
     // A second run reuses the five evaluations and writes the same tables.
-    let o2 = run();
-    assert!(o2.status.success());
-    assert!(!String::from_utf8_lossy(&o2.stderr).contains("evaluating"));
-    let md2 = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let (md2, err2) = report(&d, &cfg);
+    assert!(!err2.contains("evaluating"), "{err2}");
     assert_eq!(md.lines().filter(|l| l.starts_with("| walker")).collect::<Vec<_>>(), md2.lines().filter(|l| l.starts_with("| walker")).collect::<Vec<_>>());
 }
 
@@ -133,22 +137,14 @@ terrains = ["plane"]
         xml = xml.display(),
         missing = d.join("no-such.xml").display(),
     );
-    let file = d.join("report.toml");
-    std::fs::write(&file, cfg).unwrap();
-    let out = d.join("out");
-    let run = || Command::new(env!("CARGO_BIN_EXE_afrl")).args(["report", "--config", file.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
-    let o = run();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let (md, err) = report(&d, &cfg);
     assert!(md.contains("| policy | plane | stairs:0.05 |"), "{md}");
     // One second from the reference pose and from an offset start: the walker stays up in both.
     let row = md.lines().find(|l| l.starts_with("| walker | 2/2 · ")).unwrap_or_else(|| panic!("{md}"));
     assert!(row.contains(" m/s | 2/2 · "), "{row}");
     assert!(md.contains(&format!("(Not measured: {} does not exist on this machine.)", d.join("no-such.xml").display())), "{md}");
     assert_eq!(err.matches("evaluating").count(), 2, "{err}");
-    let o2 = run();
-    assert!(o2.status.success());
-    assert!(!String::from_utf8_lossy(&o2.stderr).contains("evaluating"), "the second run reuses both");
-    assert_eq!(std::fs::read_to_string(out.join("REPORT.md")).unwrap(), md);
+    let (md2, err2) = report(&d, &cfg);
+    assert!(!err2.contains("evaluating"), "the second run reuses both: {err2}");
+    assert_eq!(md2, md);
 }
