@@ -329,7 +329,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     let machine = crate::train::machine_description();
     let mut md = String::new();
     writeln!(md, "# {}\n", f.title)?;
-    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; what the paper reports is quoted after each table and labelled as the paper's.\n", a.config.display(), out_dir.display())?;
+    writeln!(md, "Written by `afrl report --config {} --out {}` on {machine}. Every number below was measured by that command from the policies listed; what the paper reports is quoted after each table and labelled as the paper's. Measurements are cached in `eval-cache.json` under the command and the contents of the files they read, so a cell may come from an earlier run of this command, possibly on another machine.\n", a.config.display(), out_dir.display())?;
     writeln!(md, "## Policies\n\n| name | file | how it was trained |\n|---|---|---|")?;
     for p in &f.policy {
         writeln!(md, "| {} | `{}` | {} |", p.name, p.path.display(), p.trained)?;
