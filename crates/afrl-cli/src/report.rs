@@ -145,6 +145,15 @@ fn sim2sim_cell(r: &serde_json::Value) -> String {
     }
 }
 
+/// A table's policies: those it names, or every listed one when it names none.
+fn listed_or_all<'a>(names: &'a [String], all: &'a [PolicyEntry]) -> Vec<&'a str> {
+    if names.is_empty() {
+        all.iter().map(|p| p.name.as_str()).collect()
+    } else {
+        names.iter().map(String::as_str).collect()
+    }
+}
+
 /// The `--stairs` argument of a table's evaluations. Heightfield tables keep the cache keys
 /// they had before tables could say which stairs (every evaluation then ran on heightfields).
 fn stairs_arg(stairs: afrl_sim::ground::StairsGeometry) -> &'static str {
@@ -279,11 +288,11 @@ pub fn run(a: ReportArgs) -> Result<()> {
             bail!("policy `{}`: {} does not exist", p.name, p.path.display());
         }
     }
+    // Every name a table, sim2sim table or picture gives must be a listed policy.
+    let known = |n: &str, place: &str| if policies.contains_key(n) { Ok(()) } else { Err(anyhow::anyhow!("{place}: no policy named `{n}`")) };
     for t in &f.table {
         for n in &t.policies {
-            if !policies.contains_key(n.as_str()) {
-                bail!("table `{}`: no policy named `{n}`", t.title);
-            }
+            known(n, &format!("table `{}`", t.title))?;
         }
         for c in &t.conditions {
             conditions(c)?;
@@ -295,8 +304,8 @@ pub fn run(a: ReportArgs) -> Result<()> {
         }
     }
     for t in &f.sim2sim {
-        if let Some(n) = t.policies.iter().find(|n| !policies.contains_key(n.as_str())) {
-            bail!("sim2sim table `{}`: no policy named `{n}`", t.title);
+        for n in &t.policies {
+            known(n, &format!("sim2sim table `{}`", t.title))?;
         }
         if !t.deploy_yaml.is_file() {
             bail!("sim2sim table `{}`: deploy YAML {} does not exist", t.title, t.deploy_yaml.display());
@@ -312,9 +321,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
         }
     }
     for fr in &f.frames {
-        if !policies.contains_key(fr.policy.as_str()) {
-            bail!("frames: no policy named `{}`", fr.policy);
-        }
+        known(&fr.policy, "frames")?;
         if let Some(c) = fr.config.as_ref().filter(|c| !c.is_file()) {
             bail!("frames of `{}` on {}: config {} does not exist", fr.policy, fr.terrain, c.display());
         }
@@ -341,7 +348,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     for t in &f.table {
         writeln!(md, "\n## {}\n", t.title)?;
         writeln!(md, "Success rate (the paper's criterion: no base height < 0.3 m, no |pitch| or |roll| > 0.5 rad in {} s) / traversal rate (a success that also covered half the commanded distance or climbed half the reachable steps), mean ± std over {} trials of {} robots, command 0.5 m/s; `afrl eval --policy P --terrain T --robots {} --trials {} --seconds {} --conditions C{}`.\n", e.seconds, e.trials, e.robots, e.robots, e.trials, e.seconds, stairs_arg(t.stairs))?;
-        let names: Vec<&str> = if t.policies.is_empty() { f.policy.iter().map(|p| p.name.as_str()).collect() } else { t.policies.iter().map(|s| s.as_str()).collect() };
+        let names = listed_or_all(&t.policies, &f.policy);
         let mut header = "| policy |".to_string();
         let mut rule = "|---|".to_string();
         for terrain in &t.terrains {
@@ -385,16 +392,16 @@ pub fn run(a: ReportArgs) -> Result<()> {
             writeln!(md, "(Not measured: {} does not exist on this machine.)", t.xml.display())?;
             continue;
         }
-        let names: Vec<&str> = if t.policies.is_empty() { f.policy.iter().map(|p| p.name.as_str()).collect() } else { t.policies.iter().map(|s| s.as_str()).collect() };
+        let names = listed_or_all(&t.policies, &f.policy);
+        let (seconds, trials, steps) = (t.seconds.to_string(), t.trials.to_string(), SIM2SIM_STAIR_STEPS.to_string());
+        let (yaml, xml) = (t.deploy_yaml.to_str().context("deploy YAML path")?, t.xml.to_str().context("xml path")?);
         writeln!(md, "| policy |{}\n|---|{}", t.terrains.iter().map(|x| format!(" {x} |")).collect::<String>(), "---|".repeat(t.terrains.len()))?;
         for n in names {
             let p = policies[n];
             let mut row = format!("| {n} |");
+            let policy = p.path.display().to_string();
             for terrain in &t.terrains {
-                let policy = p.path.display().to_string();
-                let (seconds, trials) = (t.seconds.to_string(), t.trials.to_string());
-                let steps = SIM2SIM_STAIR_STEPS.to_string();
-                let mut args = vec!["sim2sim", "--deploy-yaml", t.deploy_yaml.to_str().context("deploy YAML path")?, "--xml", t.xml.to_str().context("xml path")?, "--policy", &policy, "--terrain", terrain, "--stair-steps", &steps, "--cmd", "0.5,0,0", "--seconds", &seconds, "--trials", &trials, "--json"];
+                let mut args = vec!["sim2sim", "--deploy-yaml", yaml, "--xml", xml, "--policy", &policy, "--terrain", terrain, "--stair-steps", &steps, "--cmd", "0.5,0,0", "--seconds", &seconds, "--trials", &trials, "--json"];
                 if t.strip_meshes {
                     args.push("--strip-meshes");
                 }
@@ -478,7 +485,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
     if !f.frames.is_empty() {
         writeln!(md, "\n## The robot\n")?;
         for fr in &f.frames {
-            let p = policies.get(fr.policy.as_str()).with_context(|| format!("frames: no policy named `{}`", fr.policy))?;
+            let p = policies[fr.policy.as_str()];
             let ext = if fr.gif { "gif" } else { "png" };
             let file = format!("robot-{}-{}.{ext}", slug(&fr.policy), slug(&fr.terrain));
             let mut args: Vec<String> = ["render", "--policy", &p.path.display().to_string(), "--terrain", &fr.terrain, "--seconds", &fr.seconds.to_string(), "--width", &fr.width.to_string(), "--height", &fr.height.to_string(), "--out", &out_dir.join(&file).display().to_string()].map(String::from).into();
